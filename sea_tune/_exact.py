@@ -1,0 +1,29 @@
+"""Exact rational numbers for the passivity certificate.
+
+GMP rationals (gmpy2) are about 10x faster than :class:`fractions.Fraction`.
+A float converts to its exact binary value.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from gmpy2 import mpq as Q
+
+__all__ = ["Q", "is_exact", "lift"]
+
+_EXACT_TYPE = type(Q(1))
+
+
+def is_exact(x: Any) -> bool:
+    """True if ``x`` is an exact rational of the type used here."""
+    return isinstance(x, _EXACT_TYPE)
+
+
+def lift(c: float, like: Any) -> Any:
+    """The constant ``c`` in the number type of ``like``.
+
+    Exact certification runs the control laws on rationals; mixing in a float
+    constant would silently turn the arithmetic back into floating point.
+    """
+    return Q(c) if is_exact(like) else c

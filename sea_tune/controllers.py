@@ -1,0 +1,618 @@
+"""The paper's torque controllers, their analytic tuning and their closed loops.
+
+Every controller is a linear control law written once in a common polynomial
+(RST) form,
+
+.. math::
+
+    L(s)\\,\\tau_m = \\frac{N_d(s)}{L_f(s)}\\tau_d - N_\\tau(s)\\tilde\\tau_k
+                     - N_{\\dot q}(s)\\tilde{\\dot q} + N_{\\ddot\\theta}(s)\\tilde{\\ddot\\theta},
+
+and :func:`closed_loop_polys` interconnects it with the plant
+``P(s) tau_k = k tau_m - k (j_m s + b_m) theta_dot``. No printed closed form
+is used. The law's coefficients are plain arithmetic on the gains, so the same
+code takes floats or CasADi symbols (the tuner passes symbols).
+
+Add-ons (DOB, AF) transform the law of an inner controller, so they compose
+with any inner controller: ``pd-dob``, ``cpid-af``, ``fsft-af-dob`` ...
+
+References
+----------
+.. [1] W. Rampeltshammer et al., "Evaluation and comparison of SEA torque
+   controllers in a unified framework" (``shared/paper``), Sections 2-3.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from scipy.optimize import brentq
+
+from . import _validate as v
+from ._exact import Q, lift
+from .errors import ParameterError, UnattainableTargetError, UnknownControllerError
+from .plant import Plant
+from .poly import Poly, padd, pmul, pscale, pshift, psub
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+
+# --------------------------------------------------------------------------- law
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """Polynomial (RST) form of a linear control law; see the module docstring.
+
+    All fields are coefficient lists in ascending powers of s. Elements may be
+    floats or CasADi symbols.
+    """
+
+    L: Poly
+    Lf: Poly
+    Nd: Poly
+    Nt: Poly
+    Nq: Poly
+    Na: Poly
+
+
+@dataclass(frozen=True)
+class ClosedLoopPolys:
+    """Closed-loop numerators and denominators, ascending coefficient lists.
+
+    ``char`` is the characteristic polynomial ``L P + k N_tau + s N_qdot``. The
+    torque transfer is ``H = h_num / (Lf * char)``; the apparent impedance and
+    every noise sensitivity share the denominator ``char``.
+    """
+
+    char: Poly
+    h_num: Poly
+    h_den: Poly
+    z_num: Poly
+    t_num: dict[str, Poly]
+
+
+def plant_poly(j: Any, b: Any, k: Any) -> Poly:
+    """``P(s) = j s^2 + b s + k``."""
+    return [k, b, j]
+
+
+def closed_loop_polys(law: ControlLaw, j: Any, b: Any, k: Any) -> ClosedLoopPolys:
+    """Interconnect a control law with the plant.
+
+    Substituting ``q_dot = s tau_k / k + theta_dot`` and
+    ``theta_ddot = s theta_dot`` into the law and the plant gives
+    ``char * tau_k = k (Nd/Lf) tau_d + k N_tau eta_tau + k N_q eta_q
+    + k N_a eta_a - k (L (j s + b) + N_q - s N_a) theta_dot``.
+
+    Parameters
+    ----------
+    law : ControlLaw
+    j, b, k : float or symbol
+        Plant inertia (kg m^2), damping (N m s/rad) and stiffness (N m/rad).
+    """
+    char = padd(padd(pmul(law.L, plant_poly(j, b, k)), pscale(law.Nt, k)), pshift(law.Nq))
+    z_num = pscale(padd(psub(pmul(law.L, [b, j]), pshift(law.Na)), law.Nq), k)
+    return ClosedLoopPolys(
+        char=char,
+        h_num=pscale(law.Nd, k),
+        h_den=pmul(law.Lf, char),
+        z_num=z_num,
+        t_num={
+            "torque": pscale(law.Nt, k),
+            "motor_velocity": pscale(law.Nq, k),
+            "output_acceleration": pscale(law.Na, k),
+        },
+    )
+
+
+def hz_to_rad(f: Any) -> Any:
+    """Hz to rad/s, keeping the number type of ``f``."""
+    return lift(2.0 * math.pi, f) * f
+
+
+def butterworth2(omega_q: Any) -> tuple[Poly, Poly]:
+    """2nd-order Butterworth low-pass ``Q = w^2 / (s^2 + sqrt(2) w s + w^2)``; w in rad/s."""
+    return [omega_q * omega_q], [omega_q * omega_q, lift(math.sqrt(2.0), omega_q) * omega_q, 1]
+
+
+# ------------------------------------------------------------------------- gains
+
+
+class Gains:
+    """Mixin for the frozen gain dataclasses: validation and flat dicts."""
+
+    _units: ClassVar[dict[str, str]] = {}
+
+    def as_dict(self) -> dict[str, float]:
+        """Gains as a flat ``{name: value}`` dict (add-ons include the inner gains)."""
+        return asdict(self)  # type: ignore[call-overload]
+
+    def _check(self, nonneg: tuple[str, ...] = ()) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            val = getattr(self, f.name)
+            chk = v.nonnegative if f.name in nonneg else v.real
+            object.__setattr__(self, f.name, chk(f"gains.{f.name}", val))
+
+
+@dataclass(frozen=True)
+class TorqueFeedbackGains(Gains):
+    """Gains of FSFt and PD: K_P (dimensionless) and K_D (s) on torque and torque rate."""
+
+    KP: float
+    KD: float
+
+    def __post_init__(self) -> None:
+        self._check()
+
+
+@dataclass(frozen=True)
+class FSFmGains(Gains):
+    """Gains of FSFm: K_P (dimensionless) on torque, K_D (N m s/rad) on motor velocity."""
+
+    KP: float
+    KD: float
+
+    def __post_init__(self) -> None:
+        self._check()
+
+
+@dataclass(frozen=True)
+class CPIDGains(Gains):
+    """Cascaded PID gains (Vallery): outer torque PID, inner motor-velocity PI.
+
+    Parameters
+    ----------
+    KPo : float
+        Outer proportional gain, rad/(N m s).
+    KIo : float
+        Outer integral gain, rad/(N m s^2).
+    KDo : float
+        Outer derivative gain, rad/(N m).
+    KPi : float
+        Inner proportional gain, N m s/rad.
+    KIi : float
+        Inner integral gain, N m/rad.
+    """
+
+    KPo: float
+    KIo: float
+    KDo: float
+    KPi: float
+    KIi: float
+
+    def __post_init__(self) -> None:
+        self._check(nonneg=("KDo",))
+        for name in ("KPo", "KIo", "KPi", "KIi"):
+            v.positive(f"gains.{name}", getattr(self, name), "cascaded-PID gains other than KDo are positive")
+
+
+@dataclass(frozen=True)
+class MRACGains(Gains):
+    """MRAC (Calanca) gains at the converged adaptive terms.
+
+    Parameters
+    ----------
+    KP, KD, KC : float
+        Proportional (dimensionless), derivative (s) and reference-rate (s) gains.
+    reference_hz : float
+        Natural frequency of the reference model H_r, Hz.
+    reference_damping : float
+        Damping ratio of H_r.
+    b_hat, c_hat : float
+        Adaptive terms at their converged values (0 and 1 for a locked output).
+    rho, sigma : float
+        Adaptation rate and leakage, used only in time-domain simulation.
+    """
+
+    KP: float
+    KD: float
+    KC: float
+    reference_hz: float
+    reference_damping: float
+    b_hat: float = 0.0
+    c_hat: float = 1.0
+    rho: float = 0.999
+    sigma: float = 0.001
+
+    def __post_init__(self) -> None:
+        self._check()
+        v.positive("gains.reference_hz", self.reference_hz)
+        v.positive("gains.reference_damping", self.reference_damping)
+
+
+@dataclass(frozen=True)
+class AddonGains(Gains):
+    """Gains of a DOB or AF add-on around an inner controller.
+
+    Parameters
+    ----------
+    inner : Gains
+        Gains of the inner controller.
+    alpha : float
+        Add-on gain, in [0, 1].
+    filter_hz : float
+        Cut-off of the 2nd-order Butterworth filter Q, Hz.
+    """
+
+    inner: Gains
+    alpha: float
+    filter_hz: float
+
+    def __post_init__(self) -> None:
+        a = v.nonnegative("alpha", self.alpha, "alpha lies in [0, 1]")
+        if a > 1.0:
+            raise ParameterError(f"alpha must be at most 1, got {a!r}; alpha lies in [0, 1]")
+        object.__setattr__(self, "alpha", a)
+        object.__setattr__(self, "filter_hz", v.positive("filter_hz", self.filter_hz))
+        if not isinstance(self.inner, Gains):
+            raise ParameterError(f"inner gains must be a Gains object, got {type(self.inner).__name__}")
+
+    def as_dict(self) -> dict[str, float]:
+        out = self.inner.as_dict()
+        out.update(alpha=self.alpha, filter_hz=self.filter_hz)
+        return out
+
+
+# -------------------------------------------------------------- analytic tuning
+
+
+def omega_d_fsf(omega_bw: float, zeta_d: float) -> float:
+    """Target frequency of a 2nd-order loop with bandwidth ``omega_bw`` (rad/s), paper Eq. (omega_fs)."""
+    z2 = 2.0 * zeta_d * zeta_d
+    return omega_bw / math.sqrt(1.0 - z2 + math.sqrt(1.0 + (z2 - 1.0) ** 2))
+
+
+def omega_d_pd(omega_bw: float, zeta_d: float, plant: Plant) -> float:
+    """Damping-corrected target frequency of PD, solving the implicit Eq. (delta) for omega_d.
+
+    PD's closed loop is ``(w^2 + 2 zeta delta w s)/(s^2 + 2 zeta w s + w^2)`` with
+    ``delta = 1 - zeta_n w_n / (zeta_d w)`` (NOTES typo 4: omega_c means omega_d).
+    The bandwidth of this loop increases monotonically with w, so the root is
+    bracketed between ``delta = 0`` and a large multiple of ``omega_bw``.
+    """
+    sigma_n = plant.zeta_n * plant.omega_n
+
+    def rhs(w: float) -> float:
+        delta = 1.0 - sigma_n / (zeta_d * w)
+        c = 2.0 * zeta_d**2 * (1.0 - 2.0 * delta**2)
+        return omega_bw / math.sqrt(1.0 - c + math.sqrt(1.0 + (c - 1.0) ** 2))
+
+    lo, hi = sigma_n / zeta_d, 100.0 * omega_bw
+    f_lo, f_hi = lo - rhs(lo), hi - rhs(hi)
+    if not (f_lo < 0.0 < f_hi):
+        raise UnattainableTargetError(
+            f"target.bandwidth_hz = {omega_bw / (2 * math.pi):g} cannot be met by PD with "
+            f"damping_ratio_pd = {zeta_d:g}: its damping correction needs omega_d > "
+            f"zeta_n*omega_n/zeta_d = {lo:g} rad/s; raise bandwidth_hz"
+        )
+    return brentq(lambda w: w - rhs(w), lo, hi, xtol=1e-14, rtol=1e-15)
+
+
+# ------------------------------------------------------------------ controllers
+
+
+class Controller(ABC):
+    """A torque controller: its law, its gains type and its analytic tuning."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    gains_type: ClassVar[type[Gains]]
+    #: sensors whose noise the law feeds back
+    sensors: ClassVar[tuple[str, ...]] = ("torque",)
+    #: target key in Problem.target giving this controller's damping ratio
+    damping_key: ClassVar[str] = "damping_ratio"
+
+    @abstractmethod
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        """Control law for gains ``g`` (a mapping; values may be CasADi symbols)."""
+
+    @abstractmethod
+    def tune(self, problem: Problem) -> Gains:
+        """The paper's analytic tuning for ``problem``'s targets."""
+
+    def gains_from_dict(self, d: Mapping[str, Any]) -> Gains:
+        """Build this controller's gains from a flat dict, rejecting unknown keys."""
+        names = [f.name for f in fields(self.gains_type)]  # type: ignore[arg-type]
+        unknown = sorted(set(d) - set(names))
+        if unknown:
+            raise ParameterError(
+                f"unknown gain(s) {unknown} for {self.name}; valid gains are {names}"
+            )
+        try:
+            return self.gains_type(**d)
+        except TypeError as exc:
+            raise ParameterError(f"gains for {self.name}: {exc}; valid gains are {names}") from None
+
+    def closed_loop(self, plant: Plant, gains: Gains, *, exact: bool = False) -> ClosedLoopPolys:
+        """Closed-loop polynomials with numeric gains.
+
+        With ``exact=True`` the arithmetic runs on exact rationals
+        copies of the (binary) parameter values, so structural cancellations
+        are exact; this is what the passivity certificate uses.
+        """
+        g = gains_mapping(gains)
+        p: Any = plant
+        if exact:
+            g, p = _exact(g), ExactPlant(plant)
+        return closed_loop_polys(self.law(p, g), p.inertia, p.damping, p.stiffness)
+
+    def __repr__(self) -> str:
+        return f"<controller {self.name}>"
+
+
+class ExactPlant:
+    """A plant whose parameters are the exact rationals of a :class:`Plant`'s floats."""
+
+    def __init__(self, plant: Plant) -> None:
+        self.inertia = Q(plant.inertia)
+        self.damping = Q(plant.damping)
+        self.stiffness = Q(plant.stiffness)
+
+
+def _exact(g: Mapping[str, Any]) -> dict[str, Any]:
+    return {n: _exact(x) if isinstance(x, Mapping) else Q(x) for n, x in g.items()}
+
+
+def gains_mapping(gains: Gains) -> dict[str, Any]:
+    """Gains as a mapping for :meth:`Controller.law`; nested inner gains become mappings."""
+    out: dict[str, Any] = {}
+    for f in fields(gains):  # type: ignore[arg-type]
+        x = getattr(gains, f.name)
+        out[f.name] = gains_mapping(x) if isinstance(x, Gains) else x
+    return out
+
+
+def _fsf_targets(problem: Problem, key: str) -> tuple[float, float]:
+    t = problem.target
+    return 2.0 * math.pi * t.bandwidth_hz, getattr(t, key)
+
+
+class FSFt(Controller):
+    """Full state feedback on torque (Albu-Schaeffer): tau_m = tau_d + K_P(tau_d - tau_k) - K_D tau_k'."""
+
+    name = "fsft"
+    description = "full state feedback on torque and torque rate"
+    gains_type = TorqueFeedbackGains
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        return ControlLaw(L=[1], Lf=[1], Nd=[1 + g["KP"]], Nt=[g["KP"], g["KD"]], Nq=[0], Na=[0])
+
+    def tune(self, problem: Problem) -> Gains:
+        w_bw, zeta = _fsf_targets(problem, self.damping_key)
+        return _fsf_gains(problem.plant, omega_d_fsf(w_bw, zeta), zeta, TorqueFeedbackGains)
+
+
+def _fsf_gains(plant: Plant, wd: float, zeta: float, cls: type[Gains]) -> Gains:
+    wn2 = plant.omega_n**2
+    kd = 2.0 * (zeta * wd - plant.zeta_n * plant.omega_n) / wn2
+    if cls is FSFmGains:
+        kd *= plant.stiffness  # K_D^fm = 2 j_m (zeta_d w_d - zeta_n w_n) = k K_D^ft
+    return cls(KP=wd * wd / wn2 - 1.0, KD=kd)  # type: ignore[call-arg]
+
+
+class FSFm(Controller):
+    """Full state feedback with motor velocity (Losey): tau_m = tau_d + K_P(tau_d - tau_k) - K_D q'."""
+
+    name = "fsfm"
+    description = "full state feedback on torque and motor velocity"
+    gains_type = FSFmGains
+    sensors = ("torque", "motor_velocity")
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        return ControlLaw(L=[1], Lf=[1], Nd=[1 + g["KP"]], Nt=[g["KP"]], Nq=[g["KD"]], Na=[0])
+
+    def tune(self, problem: Problem) -> Gains:
+        w_bw, zeta = _fsf_targets(problem, self.damping_key)
+        return _fsf_gains(problem.plant, omega_d_fsf(w_bw, zeta), zeta, FSFmGains)
+
+
+class PD(Controller):
+    """PD with feed-forward (Robinson, Paine): tau_m = tau_d + K_P e + K_D e', e = tau_d - tau_k."""
+
+    name = "pd"
+    description = "PD on torque error with feed-forward"
+    gains_type = TorqueFeedbackGains
+    damping_key = "damping_ratio_pd"
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        return ControlLaw(
+            L=[1], Lf=[1], Nd=[1 + g["KP"], g["KD"]], Nt=[g["KP"], g["KD"]], Nq=[0], Na=[0]
+        )
+
+    def tune(self, problem: Problem) -> Gains:
+        w_bw, zeta = _fsf_targets(problem, self.damping_key)
+        return _fsf_gains(problem.plant, omega_d_pd(w_bw, zeta, problem.plant), zeta, TorqueFeedbackGains)
+
+
+class CascadedPID(Controller):
+    """Cascaded PID (Vallery): tau_m = G_PI(G_PID(tau_d - tau_k) - q').
+
+    ``G_PID = K_Po + K_Io/s + K_Do s`` (NOTES typo 5) and ``G_PI = K_Pi + K_Ii/s``;
+    the common denominator is ``L = s^2``.
+    """
+
+    name = "cpid"
+    description = "cascaded PID: outer torque PID, inner motor-velocity PI"
+    gains_type = CPIDGains
+    sensors = ("torque", "motor_velocity")
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        pi = [g["KIi"], g["KPi"]]
+        pid = [g["KIo"], g["KPo"], g["KDo"]]
+        outer = pmul(pi, pid)
+        return ControlLaw(L=[0, 0, 1], Lf=[1], Nd=outer, Nt=outer, Nq=pshift(pi), Na=[0])
+
+    def tune(self, problem: Problem) -> Gains:
+        if problem.cpid is None:
+            raise ParameterError(
+                "cpid has no analytic tuning rule and the problem has no [cpid] table; "
+                "add [cpid] with KPo, KIo, KDo, KPi, KIi, or tune it with `sea-tune solve`"
+            )
+        return problem.cpid
+
+
+class MRAC(Controller):
+    """Model reference adaptive control (Calanca) at converged b_hat, c_hat.
+
+    ``tau_m = K_P (tau_d - tau_k) - K_D tau_k' + K_C H_r tau_d' + b_hat tau_k' + c_hat tau_k``
+    with reference model ``H_r = w_r^2 / (s^2 + 2 zeta_r w_r s + w_r^2)``
+    (NOTES typo 1: the middle term has its s).
+    """
+
+    name = "mrac"
+    description = "model reference adaptive control at converged adaptation"
+    gains_type = MRACGains
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        wr = hz_to_rad(g["reference_hz"])
+        hr_den = [wr * wr, 2 * g["reference_damping"] * wr, 1]
+        nd = padd(pscale(hr_den, g["KP"]), [0, g["KC"] * wr * wr])
+        nt = [g["KP"] - g["c_hat"], g["KD"] - g["b_hat"]]
+        return ControlLaw(L=[1], Lf=hr_den, Nd=nd, Nt=nt, Nq=[0], Na=[0])
+
+    def tune(self, problem: Problem) -> Gains:
+        w_bw, zeta = _fsf_targets(problem, self.damping_key)
+        p = problem.plant
+        wd, wn2 = omega_d_fsf(w_bw, zeta), p.omega_n**2
+        return MRACGains(
+            KP=wd * wd / wn2,
+            KD=(2.0 * wd - 2.0 * p.zeta_n * p.omega_n) / wn2,
+            KC=2.0 * wd * (1.0 - zeta) / wn2,
+            reference_hz=wd / (2.0 * math.pi),
+            reference_damping=zeta,
+        )
+
+
+class Addon(Controller):
+    """An add-on (DOB or AF) composed with an inner controller."""
+
+    kind: ClassVar[str]
+    gains_type = AddonGains
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+
+    @property  # type: ignore[override]
+    def name(self) -> str:  # noqa: D401
+        return f"{self.inner.name}-{self.kind}"
+
+    @property  # type: ignore[override]
+    def damping_key(self) -> str:
+        return self.inner.damping_key
+
+    def gains_from_dict(self, d: Mapping[str, Any]) -> Gains:
+        d = dict(d)
+        missing = [key for key in ("alpha", "filter_hz") if key not in d]
+        if missing:
+            raise ParameterError(f"gains for {self.name} need {missing} besides the inner gains")
+        alpha, fhz = d.pop("alpha"), d.pop("filter_hz")
+        return AddonGains(inner=self.inner.gains_from_dict(d), alpha=alpha, filter_hz=fhz)
+
+    def inner_law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        return self.inner.law(plant, g["inner"])
+
+    def spec(self, problem: Problem):  # type: ignore[no-untyped-def]
+        """The problem's table for this add-on ([dob] or [af])."""
+        return getattr(problem, self.kind)
+
+    def tune(self, problem: Problem) -> Gains:
+        from .passivity import alpha_max  # local: passivity imports this module
+
+        inner = self.inner.tune(problem)
+        spec = self.spec(problem)
+        alpha = spec.alpha
+        if alpha is None:
+            alpha = min(1.0, alpha_max(self, problem.plant, inner, spec.filter_hz))
+        return AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz)
+
+
+class DOB(Addon):
+    """Outer-loop disturbance observer around an inner controller, nominal model H_n = H_c.
+
+    ``tau_r = (1 - a Q)^-1 (tau_d - a Q H_n^-1 tau_k)`` feeds the inner law as
+    its desired torque. Substituting ``H_n^-1 = Lf char / (k Nd)`` cancels
+    ``Nd`` against the inner feed-forward exactly.
+    """
+
+    kind = "dob"
+    description = "outer-loop disturbance observer"
+
+    @property
+    def sensors(self) -> tuple[str, ...]:  # type: ignore[override]
+        return self.inner.sensors
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        i = self.inner_law(plant, g)
+        j, b, k = plant.inertia, plant.damping, plant.stiffness
+        alpha = g["alpha"]
+        qn, qd = butterworth2(hz_to_rad(g["filter_hz"]))
+        one_minus = psub(qd, pscale(qn, alpha))  # (1 - a Q) * qd
+        char_i = closed_loop_polys(i, j, b, k).char
+        return ControlLaw(
+            L=pmul(i.L, one_minus),
+            Lf=i.Lf,
+            Nd=pmul(i.Nd, qd),
+            Nt=padd(pscale(pmul(qn, char_i), alpha / k), pmul(i.Nt, one_minus)),
+            Nq=pmul(i.Nq, one_minus),
+            Na=pmul(i.Na, one_minus),
+        )
+
+
+class AF(Addon):
+    """Output acceleration feedback ``+ a j_m Q theta_ddot`` added to an inner controller."""
+
+    kind = "af"
+    description = "filtered output acceleration feedback"
+
+    @property
+    def sensors(self) -> tuple[str, ...]:  # type: ignore[override]
+        return tuple(dict.fromkeys(self.inner.sensors + ("output_acceleration",)))
+
+    def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
+        i = self.inner_law(plant, g)
+        qn, qd = butterworth2(hz_to_rad(g["filter_hz"]))
+        return ControlLaw(
+            L=pmul(i.L, qd),
+            Lf=i.Lf,
+            Nd=pmul(i.Nd, qd),
+            Nt=pmul(i.Nt, qd),
+            Nq=pmul(i.Nq, qd),
+            Na=padd(pmul(i.Na, qd), pscale(pmul(qn, i.L), g["alpha"] * plant.inertia)),
+        )
+
+
+BASE_CONTROLLERS: dict[str, Controller] = {c.name: c for c in (FSFt(), FSFm(), CascadedPID(), PD(), MRAC())}
+ADDONS: dict[str, type[Addon]] = {"dob": DOB, "af": AF}
+#: The paper's nine controllers, in its order.
+PAPER_CONTROLLERS: tuple[str, ...] = ("fsft", "fsfm", "cpid", "pd", "mrac", "pd-dob", "fsft-dob", "pd-af", "fsft-af")
+
+
+def get_controller(name: str) -> Controller:
+    """Look up a controller by name: a base name, optionally followed by add-ons.
+
+    ``"pd-dob"`` is a DOB around PD; ``"fsft-af-dob"`` a DOB around FSFt with AF.
+    Each add-on may appear once.
+    """
+    if not isinstance(name, str):
+        raise UnknownControllerError(f"controller name must be a string, got {name!r}")
+    base, *addons = name.strip().lower().split("-")
+    if base not in BASE_CONTROLLERS or any(a not in ADDONS for a in addons) or len(set(addons)) != len(addons):
+        raise UnknownControllerError(
+            f"unknown controller {name!r}; valid names are {', '.join(PAPER_CONTROLLERS)}, "
+            f"or any of {', '.join(BASE_CONTROLLERS)} followed by add-ons "
+            f"{', '.join('-' + a for a in ADDONS)} (each at most once)"
+        )
+    ctrl = BASE_CONTROLLERS[base]
+    for a in addons:
+        ctrl = ADDONS[a](ctrl)
+    return ctrl
+
+
+#: The registry: the paper's nine controllers by name.
+CONTROLLERS: dict[str, Controller] = {n: get_controller(n) for n in PAPER_CONTROLLERS}

@@ -1,0 +1,382 @@
+"""Exact passivity certificate for a rational impedance, and the exact marginal alpha.
+
+A rational ``Z = N/D`` with ``D`` Hurwitz is positive real iff
+``r(x) = Re[N(jw) D(-jw)]``, a polynomial in ``x = w^2``, is non-negative on
+``[0, inf)``. Both facts are decided here in exact rational arithmetic on the
+binary values of the float coefficients (GMP rationals):
+
+* Hurwitz: Routh's first column is all positive;
+* ``r >= 0``: the leading coefficient is positive and no root of odd
+  multiplicity lies in ``(0, inf)``; roots are counted by Sturm's theorem on
+  the odd-multiplicity part from Yun's square-free factorisation. A touching
+  (double) root is therefore passive, and ``Z(0) = 0`` is handled by removing
+  the factor ``x^m`` first.
+
+No frequency grid is involved. The margin (min Re Z and where) is then found
+in floating point from the stationary points of ``r/|D|^2``.
+
+References
+----------
+.. [1] B. D. O. Anderson, S. Vongpanitlerd, *Network Analysis and Synthesis*,
+   Prentice-Hall, 1973, Sec. 5.1 (positive-real tests).
+.. [2] D. Y. Y. Yun, "On square-free decomposition algorithms", SYMSAC 1976.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .controllers import (
+    Addon,
+    ClosedLoopPolys,
+    Controller,
+    ExactPlant,
+    Gains,
+    _exact,
+    closed_loop_polys,
+    gains_mapping,
+)
+from ._exact import Q, is_exact
+from .errors import UnattainableTargetError
+from .plant import Plant
+from .poly import abs2, psub, ratio_extrema, re_product_conj
+
+QPoly = list[Any]  # ascending, exact
+
+
+# ------------------------------------------------------------ exact polynomials
+
+
+def _q(c: Sequence[float | Any]) -> QPoly:
+    out = [x if is_exact(x) else Q(float(x)) for x in c]
+    while len(out) > 1 and out[-1] == 0:
+        out.pop()
+    return out
+
+
+def _trim(a: QPoly) -> QPoly:
+    while len(a) > 1 and a[-1] == 0:
+        a.pop()
+    return a
+
+
+def _is_zero(a: QPoly) -> bool:
+    return len(a) == 1 and a[0] == 0
+
+
+def _deriv(a: QPoly) -> QPoly:
+    return _trim([i * a[i] for i in range(1, len(a))] or [Q(0)])
+
+
+def _divmod(a: QPoly, b: QPoly) -> tuple[QPoly, QPoly]:
+    a = list(a)
+    db, lb = len(b) - 1, b[-1]
+    if len(a) - 1 < db:
+        return [Q(0)], _trim(a)
+    quo = [Q(0)] * (len(a) - db)
+    for i in range(len(a) - 1 - db, -1, -1):
+        c = a[i + db] / lb
+        quo[i] = c
+        if c:
+            for jj in range(db + 1):
+                a[i + jj] -= c * b[jj]
+    return _trim(quo), _trim(a[:db] or [Q(0)])
+
+
+def _monic(a: QPoly) -> QPoly:
+    return [c / a[-1] for c in a]
+
+
+def _gcd(a: QPoly, b: QPoly) -> QPoly:
+    while not _is_zero(b):
+        rem = _divmod(a, b)[1]
+        a, b = b, (rem if _is_zero(rem) else _monic(rem))
+    return _monic(a)
+
+
+def _sub(a: QPoly, b: QPoly) -> QPoly:
+    n = max(len(a), len(b))
+    return _trim([(a[i] if i < len(a) else 0) - (b[i] if i < len(b) else 0) for i in range(n)])
+
+
+def _sign_changes(vals: Sequence[Any]) -> int:
+    s = [v for v in vals if v != 0]
+    return sum(1 for x, y in zip(s, s[1:]) if (x > 0) != (y > 0))
+
+
+def _sturm_count_positive(p: QPoly) -> int:
+    """Number of distinct real roots of ``p`` in ``(0, inf)``; requires ``p(0) != 0``."""
+    if len(p) <= 1:
+        return 0
+    seq = [p, _deriv(p)]
+    while len(seq[-1]) > 1:
+        rem = _divmod(seq[-2], seq[-1])[1]
+        if _is_zero(rem):
+            break
+        # scale by a positive constant to keep numbers small; signs are what matter
+        scale = abs(rem[-1])
+        seq.append([-c / scale for c in rem])
+    at0 = [s[0] for s in seq]
+    at_inf = [s[-1] for s in seq]
+    return _sign_changes(at0) - _sign_changes(at_inf)
+
+
+def _odd_multiplicity_part(p: QPoly) -> QPoly:
+    """Product of the square-free factors of odd multiplicity (Yun's algorithm)."""
+    dp = _deriv(p)
+    if _is_zero(dp):
+        return [Q(1)]
+    a = _gcd(p, dp)
+    b = _divmod(p, a)[0]
+    c = _divmod(dp, a)[0]
+    d = _sub(c, _deriv(b))
+    out, i = [Q(1)], 1
+    while len(b) > 1:
+        f = _gcd(b, d)
+        if i % 2 == 1:
+            out = _mul(out, f)
+        b = _divmod(b, f)[0]
+        c = _divmod(d, f)[0]
+        d = _sub(c, _deriv(b))
+        i += 1
+    return out
+
+
+def _peval(a: QPoly, x: Any) -> Any:
+    acc = Q(0)
+    for c in reversed(a):
+        acc = acc * x + c
+    return acc
+
+
+def _mul(a: QPoly, b: QPoly) -> QPoly:
+    out = [Q(0)] * (len(a) + len(b) - 1)
+    for i, x in enumerate(a):
+        if x:
+            for j, y in enumerate(b):
+                out[i + j] += x * y
+    return _trim(out)
+
+
+def is_hurwitz(den: Sequence[float | Any]) -> bool:
+    """Exact Routh-Hurwitz test of a real polynomial (ascending coefficients)."""
+    a = _q(den)
+    if len(a) < 2:
+        return len(a) == 1 and a[0] != 0
+    if a[-1] < 0:
+        a = [-c for c in a]
+    if any(c <= 0 for c in a):  # necessary condition, and exact zero means a root on or right of the axis
+        return False
+    desc = a[::-1]
+    r0, r1 = desc[0::2], desc[1::2]
+    while r1:
+        if r1[0] <= 0:
+            return False
+        nxt = [r0[i + 1] - r0[0] * (r1[i + 1] if i + 1 < len(r1) else 0) / r1[0] for i in range(len(r0) - 1)]
+        r0, r1 = r1, nxt
+    return True
+
+
+def nonnegative_on_halfline(r: Sequence[float | Any], probes: Sequence[float] = ()) -> tuple[bool, bool]:
+    """Decide ``r(x) >= 0`` for all ``x >= 0`` exactly.
+
+    ``probes`` are points (for example the numerical minimum) where an exact
+    evaluation ``r < 0`` is a witness that settles the answer quickly; they
+    never change the verdict, only its cost.
+
+    Returns
+    -------
+    nonnegative : bool
+    touches : bool
+        True if ``r`` has a root in ``(0, inf)`` (of even multiplicity when
+        nonnegative), i.e. the bound is met with equality somewhere.
+    """
+    p = _q(r)
+    if _is_zero(p):
+        return True, True
+    m = 0
+    while p[m] == 0:
+        m += 1
+    p = p[m:]
+    if p[-1] < 0:
+        return False, False
+    if _sturm_count_positive(p) == 0:
+        return True, False
+    for x in probes:
+        if 0 < x < math.inf and _peval(p, Q(float(x))) < 0:
+            return False, True
+    odd = _odd_multiplicity_part(p)
+    return _sturm_count_positive(odd) == 0, True
+
+
+# ------------------------------------------------------------------- certificate
+
+
+@dataclass(frozen=True)
+class PassivityCertificate:
+    """Exact passivity verdict for ``Z = N/D`` and its margin.
+
+    Attributes
+    ----------
+    passive : bool
+        ``D`` Hurwitz and ``Re Z(jw) >= 0`` for every real ``w`` (exact).
+    stable : bool
+        ``D`` Hurwitz (exact).
+    nonnegative_real_part : bool
+        ``Re Z(jw) >= 0`` for every real ``w`` (exact).
+    touches_zero : bool
+        ``Re Z`` reaches zero at some ``0 < w < inf`` (marginally passive there).
+    min_re_z : float
+        Infimum of ``Re Z(jw)`` over ``w >= 0``, N m s/rad.
+    min_re_z_hz : float
+        Where it is reached, Hz; ``inf`` when only approached as ``w -> inf``.
+    reason : str
+        One sentence explaining the verdict.
+    """
+
+    passive: bool
+    stable: bool
+    nonnegative_real_part: bool
+    touches_zero: bool
+    min_re_z: float
+    min_re_z_hz: float
+    reason: str
+
+
+def certify(num: Sequence[float | Any], den: Sequence[float | Any]) -> PassivityCertificate:
+    """Certify the passivity of ``Z = num/den`` exactly (no frequency grid).
+
+    The verdict is exact for the coefficients as given: floats are taken at
+    their exact binary values. Rounding in *computing* float coefficients can
+    break structural cancellations (a zero coefficient becoming 1e-32), so to
+    certify a controller use :func:`certify_controller`, which builds the
+    closed loop in exact arithmetic from the parameters.
+
+    Parameters
+    ----------
+    num, den : sequence of float or exact rational
+        Ascending coefficients of the numerator and denominator of Z(s).
+    """
+    nq, dq = _q(num), _q(den)
+    stable = is_hurwitz(dq)
+    r = re_product_conj(nq, dq)
+    min_re, w_min = _min_ratio(r, abs2(dq))
+    nonneg, touches = nonnegative_on_halfline(r, (w_min * w_min,))
+    hz = w_min / (2.0 * math.pi)
+    if not stable:
+        reason = "not passive: the closed loop is unstable (denominator not Hurwitz)"
+    elif not nonneg:
+        reason = f"not passive: Re Z < 0, min {min_re:.4g} N m s/rad at {hz:.4g} Hz"
+    elif touches:
+        reason = f"marginally passive: Re Z touches 0 at {hz:.4g} Hz"
+    else:
+        reason = "passive: stable and Re Z(jw) >= 0 for all w"
+    return PassivityCertificate(
+        passive=stable and nonneg,
+        stable=stable,
+        nonnegative_real_part=nonneg,
+        touches_zero=touches,
+        min_re_z=float(min_re),
+        min_re_z_hz=float(hz),
+        reason=reason,
+    )
+
+
+def _min_ratio(r: Sequence[Any], d: Sequence[Any]) -> tuple[float, float]:
+    """Infimum over ``w >= 0`` of ``r(w^2)/d(w^2)`` and its location w (rad/s).
+
+    A finite frequency is preferred where it ties with the limit at infinity.
+    """
+    cands = ratio_extrema(r, d)
+    best = min(c[0] for c in cands)
+    tol = 1e-12 * max(1.0, abs(best))
+    x = min((c for c in cands if c[0] <= best + tol), key=lambda c: c[1])[1]
+    return best, math.sqrt(x)
+
+
+# ----------------------------------------------------------------- exact alpha
+
+
+def certify_controller(controller: Controller, plant: Plant, gains: Gains) -> PassivityCertificate:
+    """Exact passivity certificate of a controller's apparent impedance.
+
+    The closed loop is built in rational arithmetic from the parameter values,
+    so the verdict is exact for the model with exactly these parameters.
+    """
+    cl = controller.closed_loop(plant, gains, exact=True)
+    return certify(cl.z_num, cl.char)
+
+
+def alpha_max(addon: Addon, plant: Plant, inner: Gains, filter_hz: float) -> float:
+    """Largest add-on gain alpha that keeps the apparent impedance passive.
+
+    For a DOB or AF around any inner controller, ``D`` does not depend on
+    alpha and ``N`` is affine in it, so ``Re[N D*] = a(x) - alpha b(x)`` and
+    ``alpha_max = inf { a(x)/b(x) : x >= 0, b(x) > 0 }``. The infimum is taken
+    over the stationary points of ``a/b`` and the limits at 0 and infinity,
+    then verified with the exact certificate.
+
+    Parameters
+    ----------
+    addon : Addon
+        A DOB or AF controller.
+    plant : Plant
+    inner : Gains
+        Gains of the inner controller.
+    filter_hz : float
+        Add-on filter cut-off, Hz.
+
+    Raises
+    ------
+    UnattainableTargetError
+        If the inner loop is unstable or not passive, so no alpha >= 0 works.
+    """
+
+    ep = ExactPlant(plant)
+
+    def polys(alpha: int) -> ClosedLoopPolys:
+        g = {"inner": _exact(gains_mapping(inner)), "alpha": Q(alpha), "filter_hz": Q(filter_hz)}
+        return closed_loop_polys(addon.law(ep, g), ep.inertia, ep.damping, ep.stiffness)
+
+    p0, p1 = polys(0), polys(1)
+    cert0 = certify(p0.z_num, p0.char)
+    if not cert0.passive:
+        raise UnattainableTargetError(
+            f"{addon.inner.name} is not passive on its own ({cert0.reason}); "
+            f"no alpha >= 0 makes {addon.name} passive: retune the inner controller"
+        )
+    if _q(p0.char) != _q(p1.char):  # exact: DOB and AF leave the characteristic polynomial alone
+        raise AssertionError("internal: add-on closed-loop denominator depends on alpha")  # pragma: no cover
+    a = _q(re_product_conj(p0.z_num, p0.char))
+    b = _q(psub(a, re_product_conj(p1.z_num, p0.char)))
+    return _back_off(_alpha_from_ab(a, b), a, b)
+
+
+def _alpha_from_ab(a: QPoly, b: QPoly) -> float:
+    """``inf { a(x)/b(x) : x >= 0, b(x) > 0 }`` for exact polynomials in x (ascending)."""
+    m = 0  # strip common powers of x so that the limit x -> 0 is a finite ratio
+    while m < min(len(a), len(b)) - 1 and a[m] == 0 and b[m] == 0:
+        m += 1
+    a, b = _trim(list(a[m:])), _trim(list(b[m:]))
+    if _is_zero(b):
+        return math.inf
+    vals = []
+    for val, x in ratio_extrema(a, b):
+        bx = float(b[-1]) if x == math.inf else float(_peval(b, Q(x)))
+        if bx > 0:
+            vals.append(val)
+    return float(min(vals)) if vals else math.inf
+
+
+def _back_off(alpha: float, a: QPoly, b: QPoly) -> float:
+    """Largest float at most ``alpha`` that the exact test confirms; rounding can land just past the sup."""
+    if alpha == math.inf:
+        return alpha
+    for k in range(40):
+        trial = alpha * (1.0 - (4.0**k) * 2.2e-16) if k else alpha
+        if nonnegative_on_halfline(_sub(a, [Q(trial) * c for c in b]))[0]:
+            return trial
+    raise AssertionError(f"internal: could not confirm alpha near {alpha!r}")  # pragma: no cover

@@ -1,0 +1,250 @@
+"""Problem definitions: plant, sensors, targets, add-on settings and reference gains.
+
+A problem is read from a TOML file (see ``problems/symbitron.toml``) or built
+in Python. The built-in default is the paper's Symbitron SEA (Table 2), shipped
+inside the package so that it works from any directory after ``pip install``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from . import _validate as v
+from .controllers import CPIDGains
+from .errors import ParameterError, ProblemFileError, SeaTuneError
+from .plant import Plant, Sensors
+
+DEFAULT_PROBLEM = "symbitron.toml"
+
+
+@dataclass(frozen=True)
+class Target:
+    """Closed-loop targets of the analytic tuning rules.
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Target -3 dB torque bandwidth, Hz.
+    damping_ratio : float
+        Target damping ratio of FSFt, FSFm and MRAC.
+    damping_ratio_pd : float
+        Target damping ratio of PD and its variants.
+    """
+
+    bandwidth_hz: float
+    damping_ratio: float = 0.7
+    damping_ratio_pd: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("bandwidth_hz", "damping_ratio", "damping_ratio_pd"):
+            object.__setattr__(self, name, v.positive(f"target.{name}", getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class AddonSpec:
+    """Settings of a DOB or AF add-on.
+
+    Parameters
+    ----------
+    filter_hz : float
+        Cut-off of the Butterworth filter Q, Hz.
+    alpha : float or None
+        Add-on gain in [0, 1]; None selects the exact marginally passive value.
+    """
+
+    filter_hz: float
+    alpha: float | None = None
+    kind: str = "dob"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "filter_hz", v.positive(f"{self.kind}.filter_hz", self.filter_hz))
+        if self.alpha is not None:
+            a = v.nonnegative(f"{self.kind}.alpha", self.alpha, "alpha lies in [0, 1]")
+            if a > 1:
+                raise ParameterError(f"{self.kind}.alpha must be at most 1, got {a!r}; alpha lies in [0, 1]")
+            object.__setattr__(self, "alpha", a)
+
+
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """Frequency bands of the scalar metrics.
+
+    Parameters
+    ----------
+    impedance_band_hz : (float, float)
+        Band of the mean apparent impedance, Hz (log-spaced mean of dB).
+    noise_band_hz : (float, float)
+        Band over which white sensor noise is spread for the RMS noise torque,
+        Hz; its upper end is the Nyquist frequency of the sensor sampling.
+    """
+
+    impedance_band_hz: tuple[float, float] = (0.1, 10.0)
+    noise_band_hz: tuple[float, float] = (0.0, 500.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "impedance_band_hz", v.band("analysis.impedance_band_hz", self.impedance_band_hz))
+        object.__setattr__(self, "noise_band_hz", v.band("analysis.noise_band_hz", self.noise_band_hz, allow_zero_low=True))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A complete sea_tune problem.
+
+    Parameters
+    ----------
+    plant : Plant
+    sensors : Sensors
+    target : Target
+    dob, af : AddonSpec
+        Add-on settings.
+    cpid : CPIDGains or None
+        Reference cascaded-PID gains; None if the problem gives none.
+    analysis : AnalysisSettings
+    name : str
+    extra : dict
+        Further tables (for example ``[tune]``) kept verbatim for the tools
+        that read them.
+    """
+
+    plant: Plant
+    sensors: Sensors
+    target: Target
+    dob: AddonSpec = field(default_factory=lambda: AddonSpec(10.0, kind="dob"))
+    af: AddonSpec = field(default_factory=lambda: AddonSpec(20.0, kind="af"))
+    cpid: CPIDGains | None = None
+    analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
+    name: str = "problem"
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def with_bandwidth(self, bandwidth_hz: float) -> Problem:
+        """A copy with another target bandwidth, Hz."""
+        return replace(self, target=replace(self.target, bandwidth_hz=bandwidth_hz))
+
+
+# --------------------------------------------------------------------- reading
+
+_SCHEMA: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # table: (required keys, optional keys)
+    "plant": (("inertia", "damping", "stiffness"), ()),
+    "sensors": (("torque", "motor_velocity", "output_acceleration"), ()),
+    "target": (("bandwidth_hz",), ("damping_ratio", "damping_ratio_pd")),
+    "dob": (("filter_hz",), ("alpha",)),
+    "af": (("filter_hz",), ("alpha",)),
+    "cpid": (("KPo", "KIo", "KDo", "KPi", "KIi"), ()),
+    "analysis": ((), ("impedance_band_hz", "noise_band_hz")),
+}
+_REQUIRED_TABLES = ("plant", "sensors", "target")
+#: tables owned by other modules, validated there
+_PASSTHROUGH_TABLES = ("tune",)
+_TOP_LEVEL = ("name", "description")
+
+
+def _table(doc: Mapping[str, Any], name: str, where: str) -> dict[str, Any]:
+    tab = doc[name]
+    if not isinstance(tab, dict):
+        raise ProblemFileError(f"{where}: [{name}] must be a table, got {type(tab).__name__}")
+    req, opt = _SCHEMA[name]
+    unknown = sorted(set(tab) - set(req) - set(opt))
+    if unknown:
+        raise ProblemFileError(
+            f"{where}: unknown key(s) {', '.join(f'{name}.{k}' for k in unknown)}; "
+            f"[{name}] takes {', '.join(req + opt)}"
+        )
+    missing = [k for k in req if k not in tab]
+    if missing:
+        raise ProblemFileError(
+            f"{where}: missing key(s) {', '.join(f'{name}.{k}' for k in missing)}; add them to [{name}]"
+        )
+    return tab
+
+
+def problem_from_dict(doc: Mapping[str, Any], where: str = "problem") -> Problem:
+    """Build and validate a :class:`Problem` from a parsed TOML document.
+
+    Raises
+    ------
+    ProblemFileError
+        Unknown, missing or ill-typed keys and tables.
+    ParameterError
+        Values that are not finite or out of range; the message names the key.
+    """
+    known = set(_SCHEMA) | set(_PASSTHROUGH_TABLES) | set(_TOP_LEVEL)
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise ProblemFileError(
+            f"{where}: unknown table(s) or key(s) {', '.join(unknown)}; "
+            f"valid tables are {', '.join(sorted(set(_SCHEMA) | set(_PASSTHROUGH_TABLES)))}"
+        )
+    missing = [t for t in _REQUIRED_TABLES if t not in doc]
+    if missing:
+        raise ProblemFileError(f"{where}: missing table(s) {', '.join(f'[{t}]' for t in missing)}")
+    name = doc.get("name", Path(where).stem)
+    if not isinstance(name, str):
+        raise ProblemFileError(f"{where}: name must be a string, got {type(name).__name__}")
+    try:
+        plant = Plant(**_table(doc, "plant", where))
+        sensors = Sensors(**_table(doc, "sensors", where))
+        target = Target(**_table(doc, "target", where))
+        dob = AddonSpec(**_table(doc, "dob", where), kind="dob") if "dob" in doc else AddonSpec(10.0, kind="dob")
+        af = AddonSpec(**_table(doc, "af", where), kind="af") if "af" in doc else AddonSpec(20.0, kind="af")
+        cpid = _cpid(_table(doc, "cpid", where)) if "cpid" in doc else None
+        analysis = AnalysisSettings(**_table(doc, "analysis", where)) if "analysis" in doc else AnalysisSettings()
+    except ProblemFileError:
+        raise
+    except SeaTuneError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
+    extra = {t: doc[t] for t in _PASSTHROUGH_TABLES if t in doc}
+    for t, tab in extra.items():
+        if not isinstance(tab, dict):
+            raise ProblemFileError(f"{where}: [{t}] must be a table, got {type(tab).__name__}")
+    return Problem(plant, sensors, target, dob, af, cpid, analysis, name, extra)
+
+
+def _cpid(tab: Mapping[str, Any]) -> CPIDGains:
+    try:
+        return CPIDGains(**tab)
+    except ParameterError as exc:
+        raise ParameterError(str(exc).replace("gains.", "cpid.")) from None
+
+
+def load_problem(path: str | Path | None = None) -> Problem:
+    """Read a problem file; ``None`` gives the built-in default (Symbitron SEA).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML problem file.
+    """
+    if path is None:
+        text = resources.files("sea_tune.problems").joinpath(DEFAULT_PROBLEM).read_text("utf-8")
+        where = f"built-in {DEFAULT_PROBLEM}"
+    else:
+        p = Path(path)
+        where = str(p)
+        try:
+            text = p.read_text("utf-8")
+        except FileNotFoundError:
+            raise ProblemFileError(f"problem file {where} not found; check the path") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ProblemFileError(f"cannot read problem file {where}: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{where} is not valid TOML: {exc}") from None
+    return problem_from_dict(doc, where)
+
+
+def default_problem() -> Problem:
+    """The paper's Symbitron SEA, Table 2, with a 30 Hz target."""
+    return load_problem(None)
+
+
+def omega(hz: float) -> float:
+    """Hz to rad/s."""
+    return 2.0 * math.pi * hz
