@@ -21,7 +21,7 @@ from .controllers import CONTROLLERS, PAPER_CONTROLLERS, ClosedLoopPolys, Contro
 from .errors import ParameterError, UnattainableTargetError
 from .passivity import PassivityCertificate, certify_controller, is_hurwitz
 from .plant import SENSORS
-from .poly import abs2, eval_jw, positive_real_roots, ratio_extrema, x_scale
+from .poly import _normalised, abs2, eval_jw, positive_real_roots, ratio_extrema, x_scale_pow2
 from .problem import Problem, load_problem
 
 TWO_PI = 2.0 * math.pi
@@ -84,8 +84,9 @@ def bandwidth(h: Rational) -> float:
         raise ParameterError("bandwidth needs a finite, non-zero DC gain")
     n2, d2 = abs2(list(h.num)), abs2(list(h.den))
     e = [(n2[i] if i < len(n2) else 0.0) - 0.5 * h0 * h0 * (d2[i] if i < len(d2) else 0.0) for i in range(max(len(n2), len(d2)))]
-    x0 = x_scale(d2)
-    roots = positive_real_roots([c * x0**i for i, c in enumerate(e)])
+    ex = x_scale_pow2(d2)
+    roots = positive_real_roots(_normalised(e, ex)[0])
+    x0 = 2.0**ex
     thr = h0 / math.sqrt(2.0)
     f = lambda w: float(h.mag(w)) - thr  # noqa: E731
     for xr in roots:

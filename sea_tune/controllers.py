@@ -226,6 +226,9 @@ class MRACGains(Gains):
         v.positive("gains.reference_damping", self.reference_damping)
 
 
+_ADDON_KEYS = ("alpha", "filter_hz")
+
+
 @dataclass(frozen=True)
 class AddonGains(Gains):
     """Gains of a DOB or AF add-on around an inner controller.
@@ -254,9 +257,11 @@ class AddonGains(Gains):
             raise ParameterError(f"inner gains must be a Gains object, got {type(self.inner).__name__}")
 
     def as_dict(self) -> dict[str, float]:
-        out = self.inner.as_dict()
-        out.update(alpha=self.alpha, filter_hz=self.filter_hz)
-        return out
+        """Inner gains, then ``alpha`` and ``filter_hz``; a nested add-on's become ``inner_alpha``, ``inner_filter_hz``."""
+        inner = self.inner.as_dict()
+        if isinstance(self.inner, AddonGains):
+            inner = {(f"inner_{k}" if k in _ADDON_KEYS or k.startswith("inner_") else k): x for k, x in inner.items()}
+        return {**inner, "alpha": self.alpha, "filter_hz": self.filter_hz}
 
 
 # -------------------------------------------------------------- analytic tuning
@@ -512,6 +517,8 @@ class Addon(Controller):
         if missing:
             raise ParameterError(f"gains for {self.name} need {missing} besides the inner gains")
         alpha, fhz = d.pop("alpha"), d.pop("filter_hz")
+        if isinstance(self.inner, Addon):  # undo as_dict's prefixing of the nested add-on's keys
+            d = {(k[len("inner_"):] if k.startswith("inner_") else k): x for k, x in d.items()}
         return AddonGains(inner=self.inner.gains_from_dict(d), alpha=alpha, filter_hz=fhz)
 
     def inner_law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:

@@ -191,8 +191,8 @@ def nonnegative_on_halfline(r: Sequence[float | Any], probes: Sequence[float] = 
     -------
     nonnegative : bool
     touches : bool
-        True if ``r`` has a root in ``(0, inf)`` (of even multiplicity when
-        nonnegative), i.e. the bound is met with equality somewhere.
+        When nonnegative: whether ``r`` reaches zero somewhere in
+        ``(0, inf)`` (a root of even multiplicity). False otherwise.
     """
     p = _q(r)
     if _is_zero(p):
@@ -207,9 +207,10 @@ def nonnegative_on_halfline(r: Sequence[float | Any], probes: Sequence[float] = 
         return True, False
     for x in probes:
         if 0 < x < math.inf and _peval(p, Q(float(x))) < 0:
-            return False, True
+            return False, False
     odd = _odd_multiplicity_part(p)
-    return _sturm_count_positive(odd) == 0, True
+    nonneg = _sturm_count_positive(odd) == 0
+    return nonneg, nonneg
 
 
 # ------------------------------------------------------------------- certificate
@@ -292,6 +293,8 @@ def _min_ratio(r: Sequence[Any], d: Sequence[Any]) -> tuple[float, float]:
     """
     cands = ratio_extrema(r, d)
     best = min(c[0] for c in cands)
+    if not math.isfinite(best):
+        return best, math.inf
     tol = 1e-12 * max(1.0, abs(best))
     x = min((c for c in cands if c[0] <= best + tol), key=lambda c: c[1])[1]
     return best, math.sqrt(x)
@@ -352,7 +355,7 @@ def alpha_max(addon: Addon, plant: Plant, inner: Gains, filter_hz: float) -> flo
         raise AssertionError("internal: add-on closed-loop denominator depends on alpha")  # pragma: no cover
     a = _q(re_product_conj(p0.z_num, p0.char))
     b = _q(psub(a, re_product_conj(p1.z_num, p0.char)))
-    return _back_off(_alpha_from_ab(a, b), a, b)
+    return _sup_alpha(a, b)
 
 
 def _alpha_from_ab(a: QPoly, b: QPoly) -> float:
@@ -365,18 +368,39 @@ def _alpha_from_ab(a: QPoly, b: QPoly) -> float:
         return math.inf
     vals = []
     for val, x in ratio_extrema(a, b):
-        bx = float(b[-1]) if x == math.inf else float(_peval(b, Q(x)))
+        bx = b[-1] if x == math.inf else _peval(b, Q(x))
         if bx > 0:
             vals.append(val)
     return float(min(vals)) if vals else math.inf
 
 
-def _back_off(alpha: float, a: QPoly, b: QPoly) -> float:
-    """Largest float at most ``alpha`` that the exact test confirms; rounding can land just past the sup."""
-    if alpha == math.inf:
-        return alpha
-    for k in range(40):
-        trial = alpha * (1.0 - (4.0**k) * 2.2e-16) if k else alpha
-        if nonnegative_on_halfline(_sub(a, [Q(trial) * c for c in b]))[0]:
-            return trial
-    raise AssertionError(f"internal: could not confirm alpha near {alpha!r}")  # pragma: no cover
+def _sup_alpha(a: QPoly, b: QPoly) -> float:
+    """Largest float alpha with ``a - alpha b >= 0`` on ``[0, inf)``, confirmed exactly.
+
+    The stationary-point estimate is usually right to the last bits; it is
+    accepted only if the exact test passes at it and fails just above it.
+    Otherwise (ill-conditioned polynomials) exact bisection decides.
+    """
+
+    def ok(alpha: float) -> bool:
+        return nonnegative_on_halfline(_sub(a, [Q(alpha) * c for c in b]))[0]
+
+    guess = _alpha_from_ab(a, b)
+    lo = 0.0
+    if math.isfinite(guess):
+        for k in range(8):  # rounding can land just past the supremum
+            trial = guess * (1.0 - (8.0**k) * 2.2e-16)
+            if ok(trial):
+                lo = trial
+                break
+        if lo > 0.0 and not ok(lo * (1.0 + 1e-12) + 1e-300):
+            return lo
+    hi = max(2.0 * lo, 1e-3)
+    while ok(hi):  # find a failing upper bound
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e6:
+            return math.inf
+    while hi - lo > 1e-13 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo

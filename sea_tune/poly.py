@@ -12,6 +12,7 @@ in :func:`jw_split`, because CasADi has no complex numbers.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import math
 from typing import Any
 
 Poly = list[Any]
@@ -103,27 +104,50 @@ def pderiv(a: Sequence[Any]) -> Poly:
     return [i * a[i] for i in range(1, len(a))] or [0]
 
 
-def _trimmed_floats(a: Sequence[Any]) -> list[float]:
-    out = [float(c) for c in a]
-    while len(out) > 1 and out[-1] == 0.0:
-        out.pop()
-    return out
+def _log2_abs(c: Any) -> int:
+    """log2|c| to within 1, for a nonzero float or exact rational, without overflow."""
+    from ._exact import Q
+
+    q = Q(c)
+    return abs(q.numerator).bit_length() - q.denominator.bit_length()
 
 
-def x_scale(p: Sequence[float]) -> float:
-    """Geometric mean of the root magnitudes of ``p``: the natural unit of its variable."""
+def x_scale_pow2(p: Sequence[Any]) -> int:
+    """Exponent e such that ``2**e`` is near the geometric mean of the root magnitudes of ``p``."""
     nz = [i for i, c in enumerate(p) if c != 0]
     if len(nz) < 2:
-        return 1.0
+        return 0
     lo, hi = nz[0], nz[-1]
-    return float(abs(p[lo] / p[hi]) ** (1.0 / (hi - lo)))
+    return round((_log2_abs(p[lo]) - _log2_abs(p[hi])) / (hi - lo))
+
+
+def _normalised(p: Sequence[Any], e: int) -> tuple[list[float], float]:
+    """``p(2**e * y)`` as floats scaled to max |coef| = 1, and log2 of the removed factor."""
+    from ._exact import Q
+
+    q = [Q(c) * (Q(2) ** (e * i)) for i, c in enumerate(p)]
+    while len(q) > 1 and q[-1] == 0:
+        q.pop()
+    nz = [c for c in q if c != 0]
+    if not nz:
+        return [0.0], 0.0
+    m = max(_log2_abs(c) for c in nz)
+    k = round(m)
+    scale = Q(2) ** k if k >= 0 else 1 / Q(2) ** (-k)
+    return [float(c / scale) for c in q], float(k)
 
 
 def positive_real_roots(p: Sequence[float]) -> list[float]:
     """Positive real roots of a float polynomial (ascending), sorted."""
     import numpy as np
 
-    q = _trimmed_floats(p)
+    q = [float(c) for c in p]
+    if not all(math.isfinite(c) for c in q):
+        return []
+    big = max((abs(c) for c in q), default=0.0)
+    # leading coefficients 1e-100 below the rest only carry roots beyond ~1e100
+    while len(q) > 1 and abs(q[-1]) <= 1e-100 * big:
+        q.pop()
     if len(q) < 2:
         return []
     rts = np.roots(q[::-1])
@@ -136,24 +160,28 @@ def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float
 
     The candidates are ``x = 0`` (if ``d(0) != 0``), every stationary point in
     ``(0, inf)`` and the limit ``x -> inf`` (``x = inf``). The variable is
-    rescaled by the root scale of ``d`` before root finding, so that the
-    stationarity polynomial is well conditioned.
+    rescaled by a power of two near the root scale of ``d``, and each
+    polynomial normalised, in exact arithmetic, so that the stationarity
+    polynomial is well conditioned and nothing overflows.
     """
-    nf, df = _trimmed_floats(n), _trimmed_floats(d)
-    x0 = x_scale(df)
-    ns = [c * x0**i for i, c in enumerate(nf)]
-    ds = [c * x0**i for i, c in enumerate(df)]
+    e = x_scale_pow2(d)
+    ns, kn = _normalised(n, e)
+    ds, kd = _normalised(d, e)
+    gain = 2.0 ** (kn - kd) if kn - kd < 1000 else math.inf
+    x0 = 2.0**e
     out: list[tuple[float, float]] = []
     if ds[0] != 0.0:
-        out.append((ns[0] / ds[0], 0.0))
+        out.append((gain * ns[0] / ds[0], 0.0))
     if len(ns) == len(ds):
-        lim = ns[-1] / ds[-1]
+        lim = gain * ns[-1] / ds[-1]
     elif len(ns) < len(ds):
         lim = 0.0
     else:
-        lim = float("inf") if ns[-1] > 0 else float("-inf")
-    out.append((lim, float("inf")))
+        lim = math.inf if ns[-1] > 0 else -math.inf
+    out.append((lim, math.inf))
     w = psub(pmul(pderiv(ns), ds), pmul(ns, pderiv(ds)))
-    for xs in positive_real_roots(w):
-        out.append((peval(ns, xs) / peval(ds, xs), xs * x0))
-    return out
+    for ys in positive_real_roots(w):
+        dv = peval(ds, ys)
+        if dv != 0.0:
+            out.append((gain * peval(ns, ys) / dv, ys * x0))
+    return [c for c in out if not math.isnan(c[0])]

@@ -1,0 +1,88 @@
+"""The ``sea-tune`` command line, run as a user would: in a subprocess, from another directory."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "sea_tune.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=120
+    )
+
+
+def test_analyze_table(tmp_path):
+    r = run("analyze", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for name in ("fsft", "fsfm", "cpid", "pd", "mrac", "pd-dob", "fsft-dob", "pd-af", "fsft-af"):
+        assert f"\n{name} " in r.stdout
+    assert "32.7259" in r.stdout  # cascaded PID bandwidth
+
+
+def test_analyze_json_schema(tmp_path):
+    r = run("analyze", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    by_name = {c["name"]: c for c in doc["controllers"]}
+    assert len(by_name) == 9
+    for c in doc["controllers"]:
+        for key in ("gains", "bandwidth_hz", "resonance_peak_db", "passive", "min_re_z", "min_re_z_hz", "noise_rms"):
+            assert key in c, (c["name"], key)
+        assert {"KP", "KD"} <= set(c["gains"]) or c["name"] == "cpid"
+        assert c["passive"] is True
+    assert {"KP", "KD", "KC"} <= set(by_name["mrac"]["gains"])
+    assert set(by_name["cpid"]["gains"]) == {"KPo", "KIo", "KDo", "KPi", "KIi"}
+    for n in ("pd-dob", "fsft-dob", "pd-af", "fsft-af"):
+        assert {"alpha", "filter_hz"} <= set(by_name[n]["gains"])
+    assert set(by_name["fsfm"]["noise_rms"]) == {"torque", "motor_velocity"}
+    assert set(by_name["pd-af"]["noise_rms"]) == {"torque", "output_acceleration"}
+    # strictly proper Z: Re Z tends to 0 at infinite frequency, written as null
+    assert by_name["fsft"]["min_re_z_hz"] is None
+
+
+def test_analyze_selected_controllers_and_problem_file(tmp_path):
+    prob = tmp_path / "p.toml"
+    prob.write_text((ROOT / "problems" / "symbitron.toml").read_text().replace("bandwidth_hz = 30.0", "bandwidth_hz = 20.0"))
+    r = run("analyze", "--problem", str(prob), "--controller", "pd", "fsft-dob", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert [c["name"] for c in doc["controllers"]] == ["pd", "fsft-dob"]
+    assert all(c["bandwidth_hz"] == pytest.approx(20.0, rel=1e-6) for c in doc["controllers"])
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("analyze", "--controller", "lqr"), "unknown controller 'lqr'"),
+        (("analyze", "--problem", "missing.toml"), "not found"),
+    ],
+)
+def test_user_errors_exit_2_without_traceback(tmp_path, args, needle):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_bad_problem_value_exit_2(tmp_path):
+    prob = tmp_path / "p.toml"
+    prob.write_text((ROOT / "problems" / "symbitron.toml").read_text().replace("stiffness = 1535.0", "stiffness = -1535.0"))
+    r = run("analyze", "--problem", str(prob), cwd=tmp_path)
+    assert r.returncode == 2
+    assert "plant.stiffness must be positive" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_missing_cpid_is_skipped_and_said(tmp_path):
+    text = (ROOT / "problems" / "symbitron.toml").read_text()
+    prob = tmp_path / "nocpid.toml"
+    prob.write_text(text[: text.index("[cpid]")])
+    r = run("analyze", "--problem", str(prob), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "skipped cpid" in r.stdout
