@@ -107,8 +107,11 @@ def _sign_changes(vals: Sequence[Any]) -> int:
     return sum(1 for x, y in zip(s, s[1:]) if (x > 0) != (y > 0))
 
 
-def _sturm_count_positive(p: QPoly) -> int:
-    """Number of distinct real roots of ``p`` in ``(0, inf)``; requires ``p(0) != 0``."""
+def _sturm_count(p: QPoly, lo: Any, hi: Any | None) -> int:
+    """Distinct real roots of ``p`` in ``(lo, hi)``; ``hi=None`` means infinity.
+
+    Requires ``p(lo) != 0`` and ``p(hi) != 0``.
+    """
     if len(p) <= 1:
         return 0
     seq = [p, _deriv(p)]
@@ -116,12 +119,20 @@ def _sturm_count_positive(p: QPoly) -> int:
         rem = _divmod(seq[-2], seq[-1])[1]
         if _is_zero(rem):
             break
-        # scale by a positive constant to keep numbers small; signs are what matter
-        scale = abs(rem[-1])
+        scale = abs(rem[-1])  # a positive constant keeps the numbers small; only signs matter
         seq.append([-c / scale for c in rem])
-    at0 = [s[0] for s in seq]
-    at_inf = [s[-1] for s in seq]
-    return _sign_changes(at0) - _sign_changes(at_inf)
+    at_lo = [_peval(q, lo) for q in seq]
+    at_hi = [q[-1] for q in seq] if hi is None else [_peval(q, hi) for q in seq]
+    return _sign_changes(at_lo) - _sign_changes(at_hi)
+
+
+def _deflate(p: QPoly, c: Any) -> tuple[QPoly, int]:
+    """Divide out ``(x - c)^m`` with the largest m; returns the quotient and m."""
+    m = 0
+    while len(p) > 1 and _peval(p, c) == 0:
+        p = _divmod(p, [-c, Q(1)])[0]
+        m += 1
+    return p, m
 
 
 def _odd_multiplicity_part(p: QPoly) -> QPoly:
@@ -180,37 +191,51 @@ def is_hurwitz(den: Sequence[float | Any]) -> bool:
     return True
 
 
-def nonnegative_on_halfline(r: Sequence[float | Any], probes: Sequence[float] = ()) -> tuple[bool, bool]:
-    """Decide ``r(x) >= 0`` for all ``x >= 0`` exactly.
+def nonnegative_on_interval(
+    r: Sequence[float | Any], lo: float | Any = 0, hi: float | Any | None = None, probes: Sequence[float] = ()
+) -> tuple[bool, bool]:
+    """Decide ``r(x) >= 0`` for all ``x`` in ``[lo, hi]`` exactly (``hi=None``: infinity).
 
-    ``probes`` are points (for example the numerical minimum) where an exact
-    evaluation ``r < 0`` is a witness that settles the answer quickly; they
-    never change the verdict, only its cost.
+    Roots at the end points are divided out; then no root of odd
+    multiplicity in ``(lo, hi)`` (Sturm's theorem on the odd-multiplicity part
+    from Yun's square-free factorisation) means ``r`` keeps one sign there,
+    read off at ``lo``. ``probes`` are points (for example a numerical
+    minimum) where an exact ``r < 0`` is a witness that settles the answer
+    quickly; they never change the verdict, only its cost.
 
     Returns
     -------
     nonnegative : bool
     touches : bool
-        When nonnegative: whether ``r`` reaches zero somewhere in
-        ``(0, inf)`` (a root of even multiplicity). False otherwise.
+        When nonnegative: whether ``r`` reaches zero inside ``(lo, hi)`` (a
+        root of even multiplicity). False otherwise.
     """
     p = _q(r)
     if _is_zero(p):
         return True, True
-    m = 0
-    while p[m] == 0:
-        m += 1
-    p = p[m:]
-    if p[-1] < 0:
+    qlo = lo if is_exact(lo) else Q(float(lo))
+    qhi = None if hi is None or hi == math.inf else (hi if is_exact(hi) else Q(float(hi)))
+    p, _ = _deflate(p, qlo)  # (x - lo)^m > 0 inside the interval
+    flip = False
+    if qhi is not None:
+        p, m_hi = _deflate(p, qhi)
+        flip = m_hi % 2 == 1  # (x - hi)^m < 0 inside the interval for odd m
+    sign = -1 if flip else 1  # sign of r / p inside the interval
+    if sign * _peval(p, qlo) < 0:
         return False, False
-    if _sturm_count_positive(p) == 0:
+    if _sturm_count(p, qlo, qhi) == 0:
         return True, False
     for x in probes:
-        if 0 < x < math.inf and _peval(p, Q(float(x))) < 0:
+        qx = Q(float(x))
+        if qlo < qx and (qhi is None or qx < qhi) and sign * _peval(p, qx) < 0:
             return False, False
-    odd = _odd_multiplicity_part(p)
-    nonneg = _sturm_count_positive(odd) == 0
+    nonneg = _sturm_count(_odd_multiplicity_part(p), qlo, qhi) == 0
     return nonneg, nonneg
+
+
+def nonnegative_on_halfline(r: Sequence[float | Any], probes: Sequence[float] = ()) -> tuple[bool, bool]:
+    """Decide ``r(x) >= 0`` for all ``x >= 0`` exactly; see :func:`nonnegative_on_interval`."""
+    return nonnegative_on_interval(r, 0, None, probes)
 
 
 # ------------------------------------------------------------------- certificate

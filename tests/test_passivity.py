@@ -153,3 +153,22 @@ def test_random_real_pole_zero_impedances_agree_with_dense_grid(zeros, poles, ga
         w = 2 * math.pi * c.min_re_z_hz
         val = (np.polyval(num[::-1], 1j * w) / np.polyval(den[::-1], 1j * w)).real
         assert val == pytest.approx(c.min_re_z, rel=1e-6, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("r", "lo", "hi", "expected"),
+    [
+        ([-1, 0, 1], 1, 4, (True, False)),  # x^2 - 1 >= 0 on [1, 4], zero at the end point only
+        ([-1, 0, 1], 0.5, 4, (False, False)),
+        ([4, -4, 1], 0, 3, (True, True)),  # (x - 2)^2 touches inside
+        ([2, -3, 1], 1, 2, (False, False)),  # (x-1)(x-2) < 0 between its roots
+        ([2, -3, 1], 2, None, (True, False)),
+        ([-2, 3, -1], 1, 2, (True, False)),  # -(x-1)(x-2) >= 0 on [1, 2]: both end points are roots
+        ([0, 0, -1, 1], 0, 1, (False, False)),  # x^2 (x - 1) <= 0 on [0, 1]
+        ([0, 0, -1, 1], 1, 10, (True, False)),
+    ],
+)
+def test_nonnegative_on_interval(r, lo, hi, expected):
+    from sea_tune.passivity import nonnegative_on_interval
+
+    assert nonnegative_on_interval(r, lo, hi) == expected
