@@ -84,7 +84,79 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument("--json", action="store_true", help="print a JSON document instead of a table")
     a.set_defaults(func=_cmd_analyze)
+
+    so = sub.add_parser("solve", help="tune a controller by optimisation, with an exact passivity certificate")
+    so.add_argument("--controller", metavar="NAME", default="cpid", help="controller to tune (default: cpid)")
+    so.add_argument("--problem", metavar="FILE", help="TOML problem file (default: built-in Symbitron SEA); its [tune] table is the spec")
+    so.add_argument("--bandwidth-hz", metavar="F", type=float, help="target bandwidth in Hz (overrides the spec)")
+    so.add_argument("--method", choices=("auto", "nlp", "convex"), help="solver path (overrides tune.method)")
+    so.add_argument("--seed", type=int, help="seed of the multi-start points (overrides tune.seed)")
+    so.add_argument("--json", action="store_true", help="print the result as JSON")
+    so.add_argument("--out", metavar="FILE", help="also write the JSON result to FILE (atomically)")
+    so.set_defaults(func=_cmd_solve)
     return p
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from .problem import load_problem
+    from .spec import spec_from_problem
+    from .tuner import solve
+
+    prob = load_problem(args.problem)
+    spec = spec_from_problem(prob)
+    if args.method is not None:
+        spec = replace(spec, method=args.method)
+    if args.seed is not None:
+        spec = replace(spec, seed=args.seed)
+    if args.bandwidth_hz is not None and not (math.isfinite(args.bandwidth_hz) and args.bandwidth_hz > 0):
+        raise SeaTuneError(f"--bandwidth-hz must be a positive number of Hz, got {args.bandwidth_hz!r}")
+    res = solve(prob, args.controller, spec, bandwidth_hz=args.bandwidth_hz)
+    if args.out:
+        res.write(args.out)
+    if args.json:
+        print(res.to_json())
+    else:
+        print(format_solve(res))
+    return 0 if res.success else 1
+
+
+def format_solve(res: Any) -> str:
+    """Readable summary of a :class:`~sea_tune.tuner.TuneResult`, next to its reference."""
+    out = [f"sea-tune solve {res.controller}: status {res.status}"]
+    rows = [("", "tuned", "reference")]
+    t, r = res.report, res.reference
+
+    def val(rep: Any, key: str, spec: str = ".4g") -> str:
+        return "-" if rep is None else _fmt(getattr(rep, key), spec)
+
+    rows.append(("bandwidth Hz", val(t, "bandwidth_hz", ".4f"), val(r, "bandwidth_hz", ".4f")))
+    rows.append(("resonance peak dB", val(t, "resonance_peak_db", ".4f"), val(r, "resonance_peak_db", ".4f")))
+    for s in (r.noise_asd_peak if r is not None else {}):
+        rows.append((
+            f"{s} noise ASD peak N m",
+            "-" if t is None else _fmt(t.noise_asd_peak[s]["asd"], ".4g"),
+            _fmt(r.noise_asd_peak[s]["asd"], ".4g"),
+        ))
+    rows.append(("mean |Z| dB (impedance band)", val(t, "impedance_db_mean", ".3f"), val(r, "impedance_db_mean", ".3f")))
+    rows.append(("passive (exact)", "-" if t is None else ("yes" if t.passive else "NO"), "-" if r is None else ("yes" if r.passive else "NO")))
+    rows.append(("min Re Z N m s/rad", val(t, "min_re_z", ".3g"), val(r, "min_re_z", ".3g")))
+    w = [max(len(row[i]) for row in rows) for i in range(3)]
+    out += ["  " + "  ".join(c.ljust(w[i]) for i, c in enumerate(row)).rstrip() for row in rows]
+    if t is not None and r is not None:
+        out.append(f"  mean |Z| is {r.impedance_db_mean - t.impedance_db_mean:.2f} dB lower than the reference")
+    if res.gains is not None:
+        out.append("gains: " + _gains_text(res.gains.as_dict()))
+    if res.reference is not None:
+        out.append(f"reference: {res.reference_source}: " + _gains_text(res.reference.gains))
+        if not res.reference.passive:
+            out.append(f"  the reference is NOT passive ({res.reference.passivity})")
+    out.append("binding: " + (", ".join(res.binding) or "none"))
+    for c in res.checks:
+        out.append(f"  [{'ok' if c['ok'] else 'VIOLATED'}] {c['requirement']}")
+    out.append(f"solve time {res.solve_time_s:.3f} s; {res.message}")
+    return "\n".join(out)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from scipy.optimize import brentq
@@ -334,6 +334,24 @@ class Controller(ABC):
         except TypeError as exc:
             raise ParameterError(f"gains for {self.name}: {exc}; valid gains are {names}") from None
 
+    #: gains the tuner frees by default
+    tunable: ClassVar[tuple[str, ...]] = ("KP", "KD")
+
+    def nest(self, flat: Mapping[str, Any]) -> dict[str, Any]:
+        """The mapping :meth:`law` takes, from a flat gains dict (values may be symbols).
+
+        Missing gains with a default in the gains type take it.
+        """
+        out: dict[str, Any] = {}
+        for f in fields(self.gains_type):  # type: ignore[arg-type]
+            if f.name in flat:
+                out[f.name] = flat[f.name]
+            elif f.default is not MISSING:
+                out[f.name] = f.default
+            else:
+                raise ParameterError(f"gains for {self.name} lack {f.name!r}")
+        return out
+
     def closed_loop(self, plant: Plant, gains: Gains, *, exact: bool = False) -> ClosedLoopPolys:
         """Closed-loop polynomials with numeric gains.
 
@@ -446,6 +464,7 @@ class CascadedPID(Controller):
     description = "cascaded PID: outer torque PID, inner motor-velocity PI"
     gains_type = CPIDGains
     sensors = ("torque", "motor_velocity")
+    tunable = ("KPo", "KIo", "KDo", "KPi", "KIi")
 
     def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
         pi = [g["KIi"], g["KPi"]]
@@ -473,6 +492,7 @@ class MRAC(Controller):
     name = "mrac"
     description = "model reference adaptive control at converged adaptation"
     gains_type = MRACGains
+    tunable = ("KP", "KD", "KC")
 
     def law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
         wr = hz_to_rad(g["reference_hz"])
@@ -511,15 +531,28 @@ class Addon(Controller):
     def damping_key(self) -> str:
         return self.inner.damping_key
 
-    def gains_from_dict(self, d: Mapping[str, Any]) -> Gains:
+    tunable = ("alpha",)
+
+    def _split(self, d: Mapping[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
         d = dict(d)
-        missing = [key for key in ("alpha", "filter_hz") if key not in d]
-        if missing:
-            raise ParameterError(f"gains for {self.name} need {missing} besides the inner gains")
         alpha, fhz = d.pop("alpha"), d.pop("filter_hz")
         if isinstance(self.inner, Addon):  # undo as_dict's prefixing of the nested add-on's keys
             d = {(k[len("inner_"):] if k.startswith("inner_") else k): x for k, x in d.items()}
-        return AddonGains(inner=self.inner.gains_from_dict(d), alpha=alpha, filter_hz=fhz)
+        return alpha, fhz, d
+
+    def nest(self, flat: Mapping[str, Any]) -> dict[str, Any]:
+        missing = [key for key in ("alpha", "filter_hz") if key not in flat]
+        if missing:
+            raise ParameterError(f"gains for {self.name} lack {missing}")
+        alpha, fhz, rest = self._split(flat)
+        return {"inner": self.inner.nest(rest), "alpha": alpha, "filter_hz": fhz}
+
+    def gains_from_dict(self, d: Mapping[str, Any]) -> Gains:
+        missing = [key for key in ("alpha", "filter_hz") if key not in d]
+        if missing:
+            raise ParameterError(f"gains for {self.name} need {missing} besides the inner gains")
+        alpha, fhz, rest = self._split(d)
+        return AddonGains(inner=self.inner.gains_from_dict(rest), alpha=alpha, filter_hz=fhz)
 
     def inner_law(self, plant: Plant, g: Mapping[str, Any]) -> ControlLaw:
         return self.inner.law(plant, g["inner"])

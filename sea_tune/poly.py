@@ -155,6 +155,10 @@ def positive_real_roots(p: Sequence[float]) -> list[float]:
     return sorted(float(x) for x in rts[keep].real)
 
 
+def _first_nonzero(p: Sequence[float]) -> float:
+    return next((c for c in p if c != 0.0), 0.0)
+
+
 def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float]]:
     """Candidate extrema of ``n(x)/d(x)`` on ``[0, inf]`` as ``(value, x)`` pairs.
 
@@ -164,6 +168,11 @@ def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float
     polynomial normalised, in exact arithmetic, so that the stationarity
     polynomial is well conditioned and nothing overflows.
     """
+    # divide out common powers of x, so that x -> 0 is a finite limit where it exists
+    m = 0
+    while m < min(len(n), len(d)) - 1 and n[m] == 0 and d[m] == 0:
+        m += 1
+    n, d = list(n[m:]), list(d[m:])
     e = x_scale_pow2(d)
     ns, kn = _normalised(n, e)
     ds, kd = _normalised(d, e)
@@ -172,6 +181,8 @@ def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float
     out: list[tuple[float, float]] = []
     if ds[0] != 0.0:
         out.append((gain * ns[0] / ds[0], 0.0))
+    elif ns[0] != 0.0:
+        out.append((math.inf if ns[0] * _first_nonzero(ds) > 0 else -math.inf, 0.0))
     if len(ns) == len(ds):
         lim = gain * ns[-1] / ds[-1]
     elif len(ns) < len(ds):

@@ -1,0 +1,270 @@
+"""The NLP path: gain tuning with CasADi and IPOPT.
+
+The control law is evaluated on CasADi symbols through the same code that
+builds numeric closed loops (:mod:`sea_tune.controllers`), and every
+constraint of :mod:`sea_tune.constraints` is sampled on its frequency grid.
+For a well-scaled problem:
+
+* the decision variables are the logarithms of the free gains;
+* frequencies are normalised by the target bandwidth (``x = (w/w0)^2``);
+* every constraint is a dimensionless ratio, normalised by its bound
+  (``ratio/c - 1``), or ``cos(phase Z)`` for passivity;
+* stability is Routh's first column of the frequency-normalised monic
+  characteristic polynomial.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .constraints import Constraint, x_polys
+from .controllers import Controller, closed_loop_polys
+from .plant import Plant
+from .poly import peval
+
+#: IPOPT's return_status -> sea_tune status (see sea_tune.tuner.STATUSES)
+IPOPT_STATUS: dict[str, str] = {
+    "Solve_Succeeded": "optimal",
+    "Solved_To_Acceptable_Level": "optimal",
+    "Feasible_Point_Found": "optimal",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Restoration_Failed": "infeasible",
+    "Maximum_Iterations_Exceeded": "iteration_limit",
+    "Maximum_CpuTime_Exceeded": "iteration_limit",
+    "Maximum_WallTime_Exceeded": "iteration_limit",
+    "Search_Direction_Becomes_Too_Small": "solver_error",
+    "Diverging_Iterates": "solver_error",
+    "User_Requested_Stop": "solver_error",
+    "Error_In_Step_Computation": "solver_error",
+    "Not_Enough_Degrees_Of_Freedom": "solver_error",
+    "Invalid_Problem_Definition": "solver_error",
+    "Invalid_Option": "solver_error",
+    "Invalid_Number_Detected": "solver_error",
+    "Unrecoverable_Exception": "solver_error",
+    "NonIpopt_Exception_Thrown": "solver_error",
+    "Insufficient_Memory": "solver_error",
+    "Internal_Error": "solver_error",
+}
+
+PASSIVITY_EPS = 1e-6  # cos(phase Z) >= eps on the grid: strict, so the exact check can pass
+TIGHTEN = 1e-6  # ratio bounds are tightened by this much on the grid for the same reason
+STABILITY_EPS = 1e-9
+
+
+@dataclass
+class NLPSolution:
+    """One IPOPT run."""
+
+    status: str
+    return_status: str
+    x: np.ndarray
+    f: float
+    iterations: int
+    lam_g: np.ndarray | None = None
+
+
+def routh_column(p: Sequence[Any]) -> list[Any]:
+    """First column of the Routh array of a polynomial (ascending; symbols allowed).
+
+    For a monic polynomial the polynomial is Hurwitz iff every entry is > 0.
+    """
+    desc = list(p)[::-1]
+    r0, r1 = desc[0::2], desc[1::2]
+    col = [r0[0]]
+    while r1:
+        col.append(r1[0])
+        nxt = [r0[i + 1] - r0[0] * (r1[i + 1] if i + 1 < len(r1) else 0) / r1[0] for i in range(len(r0) - 1)]
+        r0, r1 = r1, nxt
+    return col
+
+
+def _limit_at_zero(a: Sequence[Any], b: Sequence[Any]) -> Any | None:
+    """``lim_{x->0} a(x)/b(x)`` when both start at the same power of x, else None."""
+
+    def first(p: Sequence[Any]) -> int | None:
+        return next((i for i, c in enumerate(p) if not ca.SX(c).is_zero()), None)
+
+    ia, ib = first(a), first(b)
+    if ia is None or ib is None or ia != ib:
+        return None
+    return a[ia] / b[ib]
+
+
+class TunerNLP:
+    """The NLP of one controller, spec and grid; solve it from several starts.
+
+    Parameters
+    ----------
+    controller : Controller
+    plant : Plant
+    fixed : dict
+        Flat gains held fixed.
+    free : sequence of str
+        Flat names of the optimised gains.
+    bounds : dict
+        ``{name: (low, high)}`` for every free gain.
+    constraints : sequence of Constraint
+    grids : dict
+        ``{constraint name: frequencies in Hz}`` for the banded constraints.
+    objective_hz : array
+        Frequencies (Hz) of the mean-dB impedance objective.
+    omega0 : float
+        Frequency scale (rad/s), the target bandwidth.
+    noise_ref : dict
+        ``{sensor: (sigma, reference mean ASD^2)}`` for the noise penalty.
+    noise_weight : float
+    elastic : bool
+        Build the elastic (phase-1) problem instead: one slack per constraint
+        group, minimising their sum; used to explain infeasibility.
+    """
+
+    def __init__(
+        self,
+        controller: Controller,
+        plant: Plant,
+        fixed: Mapping[str, float],
+        free: Sequence[str],
+        bounds: Mapping[str, tuple[float, float]],
+        constraints: Sequence[Constraint],
+        grids: Mapping[str, np.ndarray],
+        objective_hz: np.ndarray,
+        omega0: float,
+        noise_ref: Mapping[str, tuple[float, float]],
+        noise_weight: float = 0.0,
+        elastic: bool = False,
+    ) -> None:
+        self.free = list(free)
+        self.constraints = list(constraints)
+        n = len(self.free)
+        y = ca.SX.sym("logk", n)
+        flat: dict[str, Any] = dict(fixed)
+        for i, name in enumerate(self.free):
+            flat[name] = ca.exp(y[i])
+        law = controller.law(plant, controller.nest(flat))
+        cl = closed_loop_polys(law, plant.inertia, plant.damping, plant.stiffness)
+        xp = x_polys(cl, controller.sensors)
+        s0 = omega0 * omega0
+        scale = lambda p: [c * s0**i for i, c in enumerate(p)]  # noqa: E731  x = s0 * xhat
+        xps = {k: scale(p) for k, p in xp.items()}
+
+        def at(p: Sequence[Any], hz: np.ndarray) -> Any:
+            xh = ca.DM(((2 * math.pi * np.asarray(hz, float)) / omega0) ** 2)
+            return peval(p, xh)
+
+        groups: list[Any] = []
+        self.group_names: list[str] = []
+        lbg: list[float] = []
+        ubg: list[float] = []
+        slack = ca.SX.sym("slack", len(self.constraints)) if elastic else None
+        self.constant: list[str] = []
+        for gi, con in enumerate(self.constraints):
+            a, b = (scale(p) for p in con.polys(xp, as_float=True))
+            hz = np.array([con.lo_hz]) if con.point else np.asarray(grids[con.name], float)
+            if con.passivity_like:
+                expr = (at(a, hz) - con.c * at(b, hz)) / ca.sqrt(at(xps["zn2"], hz) * at(b, hz))
+                lo, hi = PASSIVITY_EPS, ca.inf
+            else:
+                ratio = at(a, hz) / at(b, hz)
+                if con.sense == ">=":
+                    expr, lo, hi = ratio / con.c - 1.0, TIGHTEN, ca.inf
+                else:
+                    expr, lo, hi = ratio / con.c - 1.0, -ca.inf, -TIGHTEN
+            if con.name == "bandwidth_eq":
+                lo = hi = 0.0
+            if not ca.depends_on(expr, y):  # e.g. H of an add-on does not depend on alpha
+                self.constant.append(con.name)
+                continue
+            if con.lo_hz == 0.0 and not con.point and not con.passivity_like:
+                # the limit w -> 0, from the first structurally non-zero coefficients,
+                # because a grid point near 0 would lose it to rounding
+                lim = _limit_at_zero(a, b)
+                if lim is not None:
+                    expr = ca.vertcat(expr, lim / con.c - 1.0)
+            if elastic:
+                # expr + s >= lo  /  expr - s <= hi  (both for an equality)
+                if lo > -ca.inf:
+                    groups.append(expr + slack[gi]); lbg += [lo] * expr.shape[0]; ubg += [ca.inf] * expr.shape[0]
+                if hi < ca.inf:
+                    groups.append(expr - slack[gi]); lbg += [-ca.inf] * expr.shape[0]; ubg += [hi] * expr.shape[0]
+            else:
+                groups.append(expr)
+                lbg += [lo] * expr.shape[0]
+                ubg += [hi] * expr.shape[0]
+            self.group_names += [con.name] * expr.shape[0]
+        # stability: Routh column of the monic, frequency-normalised characteristic polynomial
+        char = [c * omega0**i for i, c in enumerate(cl.char)]
+        monic = [c / char[-1] for c in char]
+        col = routh_column(monic)[1:]
+        groups.append(ca.vertcat(*col))
+        lbg += [STABILITY_EPS] * len(col)
+        ubg += [ca.inf] * len(col)
+        self.group_names += ["stability"] * len(col)
+
+        hz_obj = np.asarray(objective_hz, float)
+        f = ca.sum1(10.0 * ca.log10(at(xps["zn2"], hz_obj) / at(xps["zd2"], hz_obj))) / hz_obj.size
+        if noise_weight > 0:
+            for s, (sigma, ref) in noise_ref.items():
+                grid = np.asarray(grids.get(f"noise:{s}", hz_obj), float)
+                asd2 = at(xps[f"t2_{s}"], grid) / at(xps["zd2"], grid) * sigma * sigma
+                f = f + noise_weight * ca.sum1(asd2) / grid.size / ref
+        if elastic:
+            f = ca.sum1(slack)
+            y = ca.vertcat(y, slack)
+        self.elastic = elastic
+        self.nx = int(y.shape[0])
+        lb = [math.log(bounds[nm][0]) for nm in self.free]
+        ub = [math.log(bounds[nm][1]) for nm in self.free]
+        if elastic:
+            lb += [0.0] * len(self.constraints)
+            ub += [ca.inf] * len(self.constraints)
+        self.lbx, self.ubx = np.array(lb), np.array(ub)
+        self.lbg, self.ubg = np.array(lbg, float), np.array(ubg, float)
+        g = ca.vertcat(*groups)
+        opts = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.tol": 1e-9,
+            "ipopt.acceptable_tol": 1e-7,
+            "ipopt.max_iter": 500,
+            "ipopt.mu_strategy": "adaptive",
+        }
+        self.solver = ca.nlpsol("sea_tune", "ipopt", {"x": y, "f": f, "g": g}, opts)
+        self.g_fun = ca.Function("g", [y], [g])
+        self.f_fun = ca.Function("f", [y], [f])
+
+    def solve(self, x0: np.ndarray, lam_g0: np.ndarray | None = None) -> NLPSolution:
+        """Solve from ``x0`` (log gains, and slacks for the elastic problem)."""
+        args: dict[str, Any] = {"x0": x0, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
+        if lam_g0 is not None and lam_g0.size == self.lbg.size:
+            args["lam_g0"] = lam_g0
+        try:
+            out = self.solver(**args)
+        except RuntimeError as exc:  # CasADi raises on evaluation errors
+            return NLPSolution("solver_error", f"exception: {exc}", np.asarray(x0, float), math.inf, 0)
+        st = self.solver.stats()
+        ret = str(st.get("return_status", "unknown"))
+        status = IPOPT_STATUS.get(ret, "solver_error")
+        return NLPSolution(
+            status=status,
+            return_status=ret,
+            x=np.asarray(out["x"], float).ravel(),
+            f=float(out["f"]),
+            iterations=int(st.get("iter_count", 0)),
+            lam_g=np.asarray(out["lam_g"], float).ravel(),
+        )
+
+    def group_violation(self, x: np.ndarray) -> dict[str, float]:
+        """Largest normalised violation of each constraint group at ``x``."""
+        g = np.asarray(self.g_fun(x), float).ravel()
+        out: dict[str, float] = {}
+        for name, gi, lo, hi in zip(self.group_names, g, self.lbg, self.ubg):
+            viol = max(lo - gi if np.isfinite(lo) else 0.0, gi - hi if np.isfinite(hi) else 0.0, 0.0)
+            out[name] = max(out.get(name, 0.0), viol)
+        return out

@@ -1,0 +1,270 @@
+"""Tuning specifications: the ``[tune]`` table and the :class:`TuneSpec` object.
+
+Every field has a default derived from the problem, so an empty spec is a
+complete one. The defaults make the tuned controller "no worse than the
+reference design" in resonance peak, each sensor's noise-ASD peak and
+low-frequency tracking error, at the problem's target bandwidth, while
+minimising the apparent impedance. The reference design is the problem's
+``[cpid]`` gains for cpid (or Vallery-style starting gains when there are
+none) and the paper's analytic tuning for every other controller.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from . import _validate as v
+from .controllers import Addon, Controller, CPIDGains, Gains, get_controller
+from .errors import ParameterError, ProblemFileError, UnattainableTargetError
+from .plant import SENSORS
+from .problem import Problem
+
+METHODS = ("auto", "nlp", "convex")
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What the tuner optimises and the constraints it must certify.
+
+    Parameters
+    ----------
+    free : tuple of str, optional
+        Gains to optimise; the others stay at the reference design. Default:
+        the controller's tunable gains (all five for cpid, K_P and K_D for
+        FSFt, FSFm and PD, K_P, K_D, K_C for MRAC, alpha for an add-on).
+    bounds : dict, optional
+        ``{gain: (low, high)}``; both positive, as gains are optimised in
+        log-space. Default: a factor 100 either side of the reference
+        (``alpha`` in [1e-4, 1]).
+    bandwidth_hz : float or (float, float), optional
+        -3 dB torque bandwidth, Hz: a number is an equality (within
+        ``bandwidth_rtol``), a pair a band. Default: the problem's target.
+    bandwidth_rtol : float
+        Relative tolerance of an equality bandwidth.
+    resonance_peak_db : float, optional
+        Upper bound on ``max |H| / |H(0)|`` in dB. Default: the reference's peak.
+    damping_ratio : float, optional
+        Alternative to ``resonance_peak_db``: the peak of a 2nd-order loop
+        with this damping ratio (0 dB for zeta >= 1/sqrt(2)).
+    passive : bool
+        Require exact passivity of Z (default True).
+    passivity_margin : float
+        Require ``Re Z >= passivity_margin`` (N m s/rad) on ``margin_band_hz``.
+    margin_band_hz : (float, float)
+        Band of the passivity margin, Hz.
+    noise_asd_max : dict, optional
+        ``{sensor: max noise ASD in N m}`` over all frequencies. Default: the
+        reference's ASD peak for each sensor the controller uses.
+    noise_weight : float
+        Weight of the noise penalty (mean ASD^2 relative to the reference's)
+        in the objective.
+    tracking_error_max : float or "reference" or None
+        Bound on ``|1 - H(jw)|`` over ``tracking_band_hz``; ``"reference"``
+        bounds it by the reference design's ``|1 - H|`` at every frequency.
+    tracking_band_hz : float
+        Upper end of the tracking band, Hz (it starts at 0).
+    impedance_band_hz : (float, float)
+        Band of the objective, the mean of 20 log10 |Z| over log-spaced frequencies, Hz.
+    grid_per_decade : int
+        Density of the constraint grid (log-spaced, 1e-3 to 1e2 times the bandwidth).
+    multistart : int
+        Number of starting points (the first is the reference or the warm start).
+    seed : int
+        Seed of the random starting points.
+    max_cuts : int
+        Rounds of grid refinement at violating frequencies before giving up.
+    method : {"auto", "nlp", "convex"}
+        ``"convex"`` solves an add-on's alpha as an LP/SOS problem; ``"auto"``
+        uses it where it applies and the NLP elsewhere.
+    """
+
+    free: tuple[str, ...] | None = None
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    bandwidth_hz: float | tuple[float, float] | None = None
+    bandwidth_rtol: float = 1e-3
+    resonance_peak_db: float | None = None
+    damping_ratio: float | None = None
+    passive: bool = True
+    passivity_margin: float = 0.0
+    margin_band_hz: tuple[float, float] = (0.1, 10.0)
+    noise_asd_max: Mapping[str, float] | None = None
+    noise_weight: float = 0.0
+    tracking_error_max: float | str | None = "reference"
+    tracking_band_hz: float = 1.0
+    impedance_band_hz: tuple[float, float] = (0.1, 10.0)
+    grid_per_decade: int = 16
+    multistart: int = 4
+    seed: int = 0
+    max_cuts: int = 8
+    method: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.free is not None:
+            if isinstance(self.free, str) or not all(isinstance(n, str) for n in self.free):
+                raise ParameterError(f"tune.free must be a list of gain names, got {self.free!r}")
+            object.__setattr__(self, "free", tuple(self.free))
+        if not isinstance(self.bounds, Mapping):
+            raise ParameterError(f"tune.bounds must be a table of [low, high] pairs, got {self.bounds!r}")
+        bounds = {}
+        for name, b in self.bounds.items():
+            lo, hi = v.band(f"tune.bounds.{name}", b)
+            bounds[name] = (lo, hi)
+        object.__setattr__(self, "bounds", bounds)
+        bw = self.bandwidth_hz
+        if bw is not None:
+            bw = v.band("tune.bandwidth_hz", bw) if isinstance(bw, (list, tuple)) else v.positive("tune.bandwidth_hz", bw)
+            object.__setattr__(self, "bandwidth_hz", bw)
+        object.__setattr__(self, "bandwidth_rtol", v.positive("tune.bandwidth_rtol", self.bandwidth_rtol))
+        if self.resonance_peak_db is not None:
+            object.__setattr__(self, "resonance_peak_db", v.nonnegative("tune.resonance_peak_db", self.resonance_peak_db))
+        if self.damping_ratio is not None:
+            object.__setattr__(self, "damping_ratio", v.positive("tune.damping_ratio", self.damping_ratio))
+            if self.resonance_peak_db is not None:
+                raise ParameterError("give tune.resonance_peak_db or tune.damping_ratio, not both")
+        if not isinstance(self.passive, bool):
+            raise ParameterError(f"tune.passive must be true or false, got {self.passive!r}")
+        object.__setattr__(self, "passivity_margin", v.nonnegative("tune.passivity_margin", self.passivity_margin))
+        object.__setattr__(self, "margin_band_hz", v.band("tune.margin_band_hz", self.margin_band_hz))
+        if self.noise_asd_max is not None:
+            if not isinstance(self.noise_asd_max, Mapping):
+                raise ParameterError("tune.noise_asd_max must be a table {sensor = max ASD in N m}")
+            unknown = sorted(set(self.noise_asd_max) - set(SENSORS))
+            if unknown:
+                raise ParameterError(f"tune.noise_asd_max: unknown sensor(s) {unknown}; sensors are {list(SENSORS)}")
+            object.__setattr__(
+                self, "noise_asd_max", {s: v.positive(f"tune.noise_asd_max.{s}", b) for s, b in self.noise_asd_max.items()}
+            )
+        object.__setattr__(self, "noise_weight", v.nonnegative("tune.noise_weight", self.noise_weight))
+        t = self.tracking_error_max
+        if t is not None and t != "reference":
+            object.__setattr__(self, "tracking_error_max", v.positive("tune.tracking_error_max", t, 'or "reference"'))
+        object.__setattr__(self, "tracking_band_hz", v.positive("tune.tracking_band_hz", self.tracking_band_hz))
+        object.__setattr__(self, "impedance_band_hz", v.band("tune.impedance_band_hz", self.impedance_band_hz))
+        for name, lo in (("grid_per_decade", 2), ("multistart", 1), ("max_cuts", 0)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or val < lo:
+                raise ParameterError(f"tune.{name} must be an integer >= {lo}, got {val!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ParameterError(f"tune.seed must be an integer, got {self.seed!r}")
+        if self.method not in METHODS:
+            raise ParameterError(f"tune.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str = "[tune]") -> TuneSpec:
+        """Build from a problem file's ``[tune]`` table, rejecting unknown keys."""
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(table) - set(names))
+        if unknown:
+            raise ProblemFileError(f"{where}: unknown key(s) {', '.join('tune.' + k for k in unknown)}; [tune] takes {', '.join(names)}")
+        d = dict(table)
+        for k in ("free",):
+            if k in d and isinstance(d[k], list):
+                d[k] = tuple(d[k])
+        return cls(**d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """As a ``[tune]``-style dict (JSON-ready)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            x = getattr(self, f.name)
+            out[f.name] = list(x) if isinstance(x, tuple) else (dict(x) if isinstance(x, Mapping) else x)
+        out["bounds"] = {k: list(b) for k, b in self.bounds.items()}
+        return out
+
+
+def spec_from_problem(problem: Problem) -> TuneSpec:
+    """The problem's ``[tune]`` table as a spec (empty table: all defaults)."""
+    return TuneSpec.from_table(problem.extra.get("tune", {}), f"{problem.name} [tune]")
+
+
+# ------------------------------------------------------------- reference gains
+
+
+def vallery_gains(problem: Problem) -> CPIDGains:
+    """Vallery-style starting gains for the cascaded PID.
+
+    Vallery's coefficient limits are taken at their maximum, as in the
+    paper's Table 2 (``K_Ii = 0.5 K_Pi``, ``K_Io = 0.5 K_Po``); ``K_Pi`` scales
+    with the target as in the paper's Table 3 designs (``K_Pi ~ j_m w_BW / 30``,
+    at least ``1.5 j_m``); ``K_Po`` and ``K_Do`` then put the bandwidth on the
+    target and the resonance peak on PD's analytic peak, as the paper tuned its
+    cascaded PID.
+    """
+    from .analysis import bandwidth, closed_loop, resonance_peak_db
+
+    plant, w_bw = problem.plant, 2 * math.pi * problem.target.bandwidth_hz
+    kpi = max(1.5 * plant.inertia, plant.inertia * w_bw / 30.0)
+    pd_peak = resonance_peak_db(closed_loop("pd", problem).H)
+    cpid = get_controller("cpid")
+
+    def gains(x: np.ndarray) -> CPIDGains:
+        kpo, kdo = math.exp(x[0]), math.exp(x[1])
+        return CPIDGains(KPo=kpo, KIo=0.5 * kpo, KDo=kdo, KPi=kpi, KIi=0.5 * kpi)
+
+    def resid(x: np.ndarray) -> list[float]:
+        cl = closed_loop(cpid, problem, gains(x))
+        if not np.all(cl.H.poles().real < 0):
+            return [10.0, 10.0]
+        bw = bandwidth(cl.H)
+        return [math.log(bw / w_bw) if math.isfinite(bw) else 10.0, (resonance_peak_db(cl.H) - pd_peak) / 3.0]
+
+    # start: the outer loop alone would give a bandwidth ~ k KPo / (1 + k KDo)
+    x0 = np.array([math.log(w_bw / plant.stiffness * 3.0), math.log(1.0 / plant.stiffness * 10.0)])
+    sol = least_squares(resid, x0, method="lm", xtol=1e-12, ftol=1e-12, max_nfev=400)
+    if np.max(np.abs(sol.fun)) > 1e-3:
+        raise UnattainableTargetError(
+            f"no Vallery-style cascaded PID reaches target.bandwidth_hz = {problem.target.bandwidth_hz:g} "
+            f"with PD's resonance peak ({pd_peak:.3g} dB); give reference gains in [cpid]"
+        )
+    return gains(sol.x)
+
+
+def reference_design(controller: Controller, problem: Problem) -> tuple[Gains, str]:
+    """The design a tuned controller must be no worse than, and where it comes from."""
+    base = controller
+    while isinstance(base, Addon):
+        base = base.inner
+    if base.name == "cpid" and problem.cpid is None:
+        cp = vallery_gains(problem)
+        problem = replace(problem, cpid=cp)
+        return controller.tune(problem), "Vallery-style starting gains (the problem has no [cpid] gains)"
+    if base.name == "cpid":
+        src = "the problem's [cpid] reference gains"
+    else:
+        src = "the paper's analytic tuning"
+    return controller.tune(problem), src
+
+
+def peak_from_damping(zeta: float) -> float:
+    """Resonance peak (dB) of ``w^2/(s^2 + 2 zeta w s + w^2)``."""
+    if zeta >= 1 / math.sqrt(2):
+        return 0.0
+    return -20 * math.log10(2 * zeta * math.sqrt(1 - zeta * zeta))
+
+
+def default_bounds(name: str, value: float) -> tuple[float, float]:
+    """Default search box of one gain around its reference value."""
+    if name in ("alpha", "inner_alpha"):
+        return (1e-4, 1.0)
+    return (value / 100.0, value * 100.0)
+
+
+def check_free(controller: Controller, free: Sequence[str], flat_ref: Mapping[str, float]) -> None:
+    """Reject unknown or non-positive free gains with a message naming the fix."""
+    skip = {"b_hat", "c_hat", "rho", "sigma", "reference_damping"}
+    valid = [k for k in flat_ref if k not in skip]
+    unknown = [n for n in free if n not in valid]
+    if unknown:
+        raise ParameterError(f"tune.free: unknown gain(s) {unknown} for {controller.name}; tunable gains are {valid}")
+    for n in free:
+        if not flat_ref[n] > 0:
+            raise ParameterError(
+                f"tune.free: {n} = {flat_ref[n]:g} in the reference design is not positive and gains are "
+                f"optimised in log-space; fix it in the problem or remove {n} from tune.free"
+            )
