@@ -71,14 +71,21 @@ TARGET_SPEEDUP = 50.0
 
 
 def source_fingerprint() -> dict[str, Any]:
-    """Git commit and a hash of the sea_tune sources actually imported.
+    """Git commit and a hash of the sea_tune modules this process imported.
 
     The figures belong to one state of the package; the hash identifies it
-    even when the working tree has uncommitted edits.
+    even when the working tree has uncommitted edits. Only imported modules
+    (and the problem files) count, so work on unrelated modules such as the
+    tuner does not change it.
     """
     pkg = Path(sea_tune.__file__).resolve().parent
+    mods = {
+        Path(m.__file__).resolve()
+        for name, m in list(sys.modules.items())
+        if (name == "sea_tune" or name.startswith("sea_tune.")) and getattr(m, "__file__", None)
+    }
     h = hashlib.sha256()
-    for f in sorted(pkg.rglob("*.py")) + sorted(pkg.rglob("*.toml")):
+    for f in sorted(mods) + sorted(pkg.rglob("*.toml")):
         h.update(f.relative_to(pkg).as_posix().encode())
         h.update(f.read_bytes())
     def git(*args: str) -> str:
@@ -87,8 +94,13 @@ def source_fingerprint() -> dict[str, Any]:
     commit, dirty = "unknown", None
     with contextlib.suppress(OSError, subprocess.SubprocessError):
         commit = git("rev-parse", "--short", "HEAD").strip()
-        dirty = bool(git("status", "--porcelain", "--", ".").strip())
-    return {"sea_tune_commit": commit, "sea_tune_dirty": dirty, "sea_tune_sha256": h.hexdigest()[:16]}
+        dirty = bool(git("status", "--porcelain", "--", *map(str, sorted(mods))).strip())
+    return {
+        "sea_tune_commit": commit,
+        "sea_tune_dirty": dirty,
+        "sea_tune_sha256": h.hexdigest()[:16],
+        "sea_tune_modules": sorted(f.relative_to(pkg).as_posix() for f in mods),
+    }
 
 
 def machine_facts() -> dict[str, Any]:
@@ -363,7 +375,7 @@ def run_exactness(prob: Any) -> list[dict[str, Any]]:
 def print_machine(m: dict[str, Any]) -> None:
     print("Machine")
     dirty = " + uncommitted edits" if m["sea_tune_dirty"] else ""
-    print(f"  sea_tune commit {m['sea_tune_commit']}{dirty}, sources sha256 {m['sea_tune_sha256']}")
+    print(f"  sea_tune commit {m['sea_tune_commit']}{dirty}; sha256 of imported modules {m['sea_tune_sha256']}")
     print(f"  CPU      {m['cpu']}")
     print(f"  cores    {m['cores']} logical ({m['cores_usable']} usable)")
     print(f"  platform {m['platform']}")

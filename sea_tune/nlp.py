@@ -32,7 +32,7 @@ from .poly import peval
 IPOPT_STATUS: dict[str, str] = {
     "Solve_Succeeded": "optimal",
     "Solved_To_Acceptable_Level": "optimal",
-    "Feasible_Point_Found": "optimal",
+    "Feasible_Point_Found": "solver_error",  # a feasibility-mode exit, not an optimum
     "Infeasible_Problem_Detected": "infeasible",
     "Restoration_Failed": "infeasible",
     "Maximum_Iterations_Exceeded": "iteration_limit",
@@ -55,6 +55,7 @@ IPOPT_STATUS: dict[str, str] = {
 PASSIVITY_EPS = 1e-6  # cos(phase Z) >= eps on the grid: strict, so the exact check can pass
 TIGHTEN = 1e-6  # ratio bounds are tightened by this much on the grid for the same reason
 STABILITY_EPS = 1e-9
+GRID_SLOTS = 24  # spare grid points per constraint for cutting planes
 
 
 @dataclass
@@ -153,10 +154,17 @@ class TunerNLP:
         scale = lambda p: [c * s0**i for i, c in enumerate(p)]  # noqa: E731  x = s0 * xhat
         xps = {k: scale(p) for k, p in xp.items()}
 
-        def at(p: Sequence[Any], hz: np.ndarray) -> Any:
-            xh = ca.DM(((2 * math.pi * np.asarray(hz, float)) / omega0) ** 2)
+        def at(p: Sequence[Any], xh: Any) -> Any:
             return peval(p, xh)
 
+        def xhat(hz: Any) -> np.ndarray:
+            return ((2 * math.pi * np.asarray(hz, float)) / omega0) ** 2
+
+        # banded constraints sample at parameters, so that grid cuts fill spare slots
+        # instead of rebuilding the solver
+        self._slots: dict[str, tuple[int, int, int]] = {}  # name -> (offset, used, size)
+        params: list[Any] = []
+        p0: list[float] = []
         groups: list[Any] = []
         self.group_names: list[str] = []
         lbg: list[float] = []
@@ -165,19 +173,28 @@ class TunerNLP:
         self.constant: list[str] = []
         for gi, con in enumerate(self.constraints):
             a, b = (scale(p) for p in con.polys(xp, as_float=True))
-            hz = np.array([con.lo_hz]) if con.point else np.asarray(grids[con.name], float)
+            if con.point:
+                xh: Any = ca.DM(xhat([con.lo_hz]))
+            else:
+                g = np.asarray(grids[con.name], float)
+                size = g.size + GRID_SLOTS
+                xh = ca.SX.sym(f"x_{gi}", size)
+                vals = np.concatenate([xhat(g), np.full(GRID_SLOTS, xhat(g[:1])[0])])
+                self._slots[con.name] = (len(p0), g.size, size)
+                params.append(xh)
+                p0 += list(vals)
             if con.passivity_like:
-                expr = (at(a, hz) - con.c * at(b, hz)) / ca.sqrt(at(xps["zn2"], hz) * at(b, hz))
+                expr = (at(a, xh) - con.c * at(b, xh)) / ca.sqrt(at(xps["zn2"], xh) * at(b, xh))
                 lo, hi = PASSIVITY_EPS, ca.inf
             else:
-                ratio = at(a, hz) / at(b, hz)
+                ratio = at(a, xh) / at(b, xh)
                 if con.sense == ">=":
                     expr, lo, hi = ratio / con.c - 1.0, TIGHTEN, ca.inf
                 else:
                     expr, lo, hi = ratio / con.c - 1.0, -ca.inf, -TIGHTEN
             if con.name == "bandwidth_eq":
                 lo = hi = 0.0
-            if not ca.depends_on(expr, y):  # e.g. H of an add-on does not depend on alpha
+            if self._is_constant(expr, y, bounds, params, p0):  # e.g. an add-on's H does not depend on alpha
                 self.constant.append(con.name)
                 continue
             if con.lo_hz == 0.0 and not con.point and not con.passivity_like:
@@ -207,11 +224,13 @@ class TunerNLP:
         self.group_names += ["stability"] * len(col)
 
         hz_obj = np.asarray(objective_hz, float)
-        f = ca.sum1(10.0 * ca.log10(at(xps["zn2"], hz_obj) / at(xps["zd2"], hz_obj))) / hz_obj.size
+        xo = ca.DM(xhat(hz_obj))
+        f = ca.sum1(10.0 * ca.log10(at(xps["zn2"], xo) / at(xps["zd2"], xo))) / hz_obj.size
         if noise_weight > 0:
             for s, (sigma, ref) in noise_ref.items():
                 grid = np.asarray(grids.get(f"noise:{s}", hz_obj), float)
-                asd2 = at(xps[f"t2_{s}"], grid) / at(xps["zd2"], grid) * sigma * sigma
+                xg = ca.DM(xhat(grid))
+                asd2 = at(xps[f"t2_{s}"], xg) / at(xps["zd2"], xg) * sigma * sigma
                 f = f + noise_weight * ca.sum1(asd2) / grid.size / ref
         if elastic:
             f = ca.sum1(slack)
@@ -226,6 +245,9 @@ class TunerNLP:
         self.lbx, self.ubx = np.array(lb), np.array(ub)
         self.lbg, self.ubg = np.array(lbg, float), np.array(ubg, float)
         g = ca.vertcat(*groups)
+        pv = ca.vertcat(*params) if params else ca.SX(0, 1)
+        self.p = np.array(p0, float)
+        self._omega0 = omega0
         opts = {
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -235,13 +257,49 @@ class TunerNLP:
             "ipopt.max_iter": 500,
             "ipopt.mu_strategy": "adaptive",
         }
-        self.solver = ca.nlpsol("sea_tune", "ipopt", {"x": y, "f": f, "g": g}, opts)
-        self.g_fun = ca.Function("g", [y], [g])
-        self.f_fun = ca.Function("f", [y], [f])
+        self.solver = ca.nlpsol("sea_tune", "ipopt", {"x": y, "f": f, "g": g, "p": pv}, opts)
+        self.g_fun = ca.Function("g", [y, pv], [g])
+        self.f_fun = ca.Function("f", [y, pv], [f])
+
+    def add_points(self, name: str, hz: Sequence[float]) -> bool:
+        """Add grid frequencies (Hz) to a banded constraint; False when its spare slots are used up."""
+        if name not in self._slots:
+            return False
+        off, used, size = self._slots[name]
+        hz = list(hz)
+        if used + len(hz) > size:
+            return False
+        for i, f in enumerate(hz):
+            self.p[off + used + i] = (2 * math.pi * f / self._omega0) ** 2
+        self._slots[name] = (off, used + len(hz), size)
+        return True
+
+    def f_value(self, x: np.ndarray) -> float:
+        return float(self.f_fun(x, self.p))
+
+    def _is_constant(self, expr: Any, y: Any, bounds: Mapping[str, tuple[float, float]], params: list[Any], p0: list[float]) -> bool:
+        """True if ``expr`` does not vary over the box of the free gains.
+
+        Symbolic dependence is not enough: an add-on's H depends on alpha in
+        its algebra but not in value (the DOB's factors cancel).
+        """
+        if not ca.depends_on(expr, y):
+            return True
+        pv = ca.vertcat(*params) if params else ca.SX(0, 1)
+        f = ca.Function("probe", [y, pv], [expr])
+        fun = lambda pt: f(pt, np.array(p0, float))  # noqa: E731
+        lo = np.array([math.log(bounds[n][0]) for n in self.free])
+        hi = np.array([math.log(bounds[n][1]) for n in self.free])
+        pts = [lo + t * (hi - lo) for t in (0.1, 0.37, 0.61, 0.9)]
+        vals = [np.asarray(fun(pt), float).ravel() for pt in pts]
+        ref = vals[0]
+        if not np.all(np.isfinite(ref)):
+            return False
+        return all(np.allclose(v, ref, rtol=1e-9, atol=1e-12) for v in vals[1:])
 
     def solve(self, x0: np.ndarray, lam_g0: np.ndarray | None = None) -> NLPSolution:
         """Solve from ``x0`` (log gains, and slacks for the elastic problem)."""
-        args: dict[str, Any] = {"x0": x0, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
+        args: dict[str, Any] = {"x0": x0, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg, "p": self.p}
         if lam_g0 is not None and lam_g0.size == self.lbg.size:
             args["lam_g0"] = lam_g0
         try:
@@ -262,7 +320,7 @@ class TunerNLP:
 
     def group_violation(self, x: np.ndarray) -> dict[str, float]:
         """Largest normalised violation of each constraint group at ``x``."""
-        g = np.asarray(self.g_fun(x), float).ravel()
+        g = np.asarray(self.g_fun(x, self.p), float).ravel()
         out: dict[str, float] = {}
         for name, gi, lo, hi in zip(self.group_names, g, self.lbg, self.ubg):
             viol = max(lo - gi if np.isfinite(lo) else 0.0, gi - hi if np.isfinite(hi) else 0.0, 0.0)

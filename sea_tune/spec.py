@@ -82,6 +82,9 @@ class TuneSpec:
     method : {"auto", "nlp", "convex"}
         ``"convex"`` solves an add-on's alpha as an LP/SOS problem; ``"auto"``
         uses it where it applies and the NLP elsewhere.
+    convex_passivity : {"sos", "lp"}
+        On the convex path, impose passivity exactly as a sum-of-squares
+        condition (default) or on the frequency grid as an LP.
     """
 
     free: tuple[str, ...] | None = None
@@ -103,6 +106,7 @@ class TuneSpec:
     seed: int = 0
     max_cuts: int = 8
     method: str = "auto"
+    convex_passivity: str = "sos"
 
     def __post_init__(self) -> None:
         if self.free is not None:
@@ -152,6 +156,8 @@ class TuneSpec:
                 raise ParameterError(f"tune.{name} must be an integer >= {lo}, got {val!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ParameterError(f"tune.seed must be an integer, got {self.seed!r}")
+        if self.convex_passivity not in ("sos", "lp"):
+            raise ParameterError(f'tune.convex_passivity must be "sos" or "lp", got {self.convex_passivity!r}')
         if self.method not in METHODS:
             raise ParameterError(f"tune.method must be one of {', '.join(METHODS)}, got {self.method!r}")
 

@@ -37,6 +37,10 @@ from .spec import TuneSpec, check_free, default_bounds, peak_from_damping, refer
 STATUSES = ("optimal", "infeasible", "iteration_limit", "solver_error", "not_certified")
 TWO_PI = 2.0 * math.pi
 BINDING_TOL = 1e-4
+#: "no worse than the reference" allows this relative slack, so that rounding in
+#: measuring the reference cannot make the reference itself infeasible
+REF_RTOL = 1e-9
+REF_TOL_DB = 20 * math.log10(1 + REF_RTOL)
 SENSOR_WORDS = {"torque": "torque", "motor_velocity": "motor-velocity", "output_acceleration": "output-acceleration"}
 
 
@@ -257,7 +261,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     elif spec.resonance_peak_db is not None:
         peak_db = spec.resonance_peak_db
     else:
-        peak_db = resonance_peak_db(ref_cl.H)
+        peak_db = resonance_peak_db(ref_cl.H) + REF_TOL_DB
     cons.append(Constraint("resonance_peak", f"resonance peak <= {peak_db:.4g} dB", "h2n", "h2d", 10 ** (peak_db / 10), "<=", 0.0, math.inf))
 
     noise_ref = {}
@@ -266,7 +270,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
         sigma = problem.sensors.sigma(s)
         pk, _ = peak_gain(ref_cl.T[s])
         if s not in budgets and spec.noise_asd_max is None:
-            budgets[s] = pk * sigma
+            budgets[s] = pk * sigma * (1 + REF_RTOL)
         if s in budgets:
             b = budgets[s]
             cons.append(Constraint(f"noise:{s}", f"{SENSOR_WORDS[s]}-noise ASD <= {b:.4g} N m", f"t2_{s}", "zd2", (b / sigma) ** 2, "<=", 0.0, math.inf))
@@ -283,7 +287,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
             Constraint(
                 "tracking",
                 f"tracking error |1 - H| no larger than the reference's up to {spec.tracking_band_hz:g} Hz",
-                "e2n", "e2d", 1.0, "<=", 0.0, spec.tracking_band_hz,
+                "e2n", "e2d", (1 + REF_RTOL) ** 2, "<=", 0.0, spec.tracking_band_hz,
                 extra_a=tuple(rp["e2d"]), extra_b=tuple(rp["e2n"]),
             )
         )
@@ -332,9 +336,10 @@ def gains_at(r: Resolved, values: Mapping[str, float]) -> Gains:
     return r.controller.gains_from_dict(flat)
 
 
-def _binding(r: Resolved, checks: list[Check], values: Mapping[str, float]) -> list[str]:
-    out = [c.name for c in checks if c.ok and c.slack <= BINDING_TOL]
-    if any(c.name == "bandwidth_eq" for c in r.constraints):
+def _binding(r: Resolved, checks: list[Check], values: Mapping[str, float], constant: list[str]) -> list[str]:
+    """Constraints met with equality that depend on the free gains, and gains at a bound."""
+    out = [c.name for c in checks if c.ok and c.slack <= BINDING_TOL and c.name not in constant]
+    if any(c.name == "bandwidth_eq" for c in r.constraints) and "bandwidth_eq" not in constant:
         out = [n for n in out if n not in ("bandwidth_low", "bandwidth_high")]
         out.insert(0, "bandwidth")
     for n, x in values.items():
@@ -433,10 +438,12 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
     info: dict[str, Any] = {"method": "nlp (CasADi + IPOPT)", "starts": len(starts), "rounds": [], "iterations": 0}
     best_x = None
     lam = None
+    nlp = None
     for rnd in range(r.spec.max_cuts + 1):
         tb = time.perf_counter()
-        nlp = TunerNLP(r.controller, r.problem.plant, r.fixed, r.free, r.bounds, r.constraints, grids,
-                       r.objective_hz, r.omega0, r.noise_ref, r.spec.noise_weight)
+        if nlp is None:  # (re)build only when the grid's spare slots are used up
+            nlp = TunerNLP(r.controller, r.problem.plant, r.fixed, r.free, r.bounds, r.constraints, grids,
+                           r.objective_hz, r.omega0, r.noise_ref, r.spec.noise_weight)
         build = time.perf_counter() - tb
         xs = starts if best_x is None else [best_x]
         sols = [nlp.solve(x0, lam if best_x is not None else None) for x0 in xs]
@@ -444,6 +451,7 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
         rinfo = {"grid_points": int(sum(g.size for g in grids.values())), "build_s": build,
                  "return_status": [s.return_status for s in sols]}
         info["rounds"].append(rinfo)
+        info["constant"] = nlp.constant
         ok = sorted((s for s in sols if s.status == "optimal"), key=lambda s: s.f)
         if not ok:
             info["nlp"] = nlp
@@ -460,17 +468,19 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             if s is best:
                 best_checks, best_stable = checks, stable
         best_x, lam = best.x, best.lam_g
-        added = 0
-        for c in best_checks:
-            if not c.ok and c.violations:
-                grids[c.name] = np.unique(np.concatenate([grids.get(c.name, np.empty(0)), np.asarray(c.violations)]))
-                added += len(c.violations)
         rinfo["violated"] = [c.name for c in best_checks if not c.ok] + ([] if best_stable else ["stability"])
         const_bad = [c for c in best_checks if not c.ok and c.name in nlp.constant]
         if const_bad:
             words = "; ".join(k.words for k in r.constraints if k.name in {c.name for c in const_bad})
             info.update(status="infeasible", message=f"infeasible: {words} does not depend on the free gains {r.free} and is not met; free more gains or relax it.")
             return None, info
+        added = 0
+        for c in best_checks:
+            if not c.ok and c.violations:
+                grids[c.name] = np.unique(np.concatenate([grids.get(c.name, np.empty(0)), np.asarray(c.violations)]))
+                added += len(c.violations)
+                if not nlp.add_points(c.name, c.violations):
+                    nlp, lam = None, None  # out of slots: rebuild on the grown grid
         if added == 0:
             break
     info["uncertified"] = {n: math.exp(x) for n, x in zip(r.free, best_x)} if best_x is not None else None
@@ -491,7 +501,7 @@ def _finish(r: Resolved, values: dict[str, float] | None, info: dict[str, Any], 
         checks, _ = check_all(r, gains)
         cert = certify_controller(ctrl, prob.plant, gains)
         rep = report(closed_loop(ctrl, prob, gains), prob, cert)
-        binding = _binding(r, checks, values)
+        binding = _binding(r, checks, values, info.get("constant", []))
         status = "optimal" if cert.passive or not r.spec.passive else "not_certified"
         msg = (
             f"{ctrl.name} tuned and certified: every constraint verified exactly; "
