@@ -28,7 +28,7 @@ certificate timing does include building its exact closed loop.
 
 Run as::
 
-    python benchmarks/bench_certificate.py [--json FILE] [--repeat R] [--min-time S]
+    python benchmarks/bench_certificate.py [--json FILE] [--repeat R] [--min-time S] [--profile]
 """
 
 from __future__ import annotations
@@ -387,16 +387,16 @@ def print_machine(m: dict[str, Any]) -> None:
 
 def print_timed(rows: list[dict[str, Any]]) -> None:
     print()
-    print("Timed cases (ms per call, best of repeats; ratio = ispassive(ss) / certificate)")
+    print("Timed cases (ms per call, best of repeats; ratio = ispassive(ss) / certificate; ord = order of Z)")
     head = (
-        f"{'case':<18} {'n':>1} {'certificate':<12} {'ispassive(ss)':<34} {'agree':<5} "
+        f"{'case':<18} {'ord':>3} {'certificate':<12} {'ispassive(ss)':<34} {'agree':<5} "
         f"{'cert ms':>8} {'isp(ss) ms':>10} {'isp(tf) ms':>10} {'ratio':>7}"
     )
     print(head)
     print("-" * len(head))
     for r in rows:
         print(
-            f"{r['case']:<18} {r['z_order']:>1} {str(r['certificate']['passive']):<12} "
+            f"{r['case']:<18} {r['z_order']:>3} {str(r['certificate']['passive']):<12} "
             f"{fmt_ispassive(r['ispassive_ss']):<34} {'yes' if r['agree'] else 'NO':<5} "
             f"{r['t_certificate_s'] * 1e3:8.3f} {r['t_ispassive_ss_s'] * 1e3:10.3f} "
             f"{r['t_ispassive_tf_s'] * 1e3:10.3f} {r['ratio_ss']:7.1f}"
@@ -461,6 +461,61 @@ def print_exactness(rows: list[dict[str, Any]]) -> None:
     print("ispassive misses: " + (", ".join(miss) if miss else "none"))
 
 
+# ----------------------------------------------------------------- profile
+
+#: (module file, function) of the certificate's stages, for the --profile split
+PHASES = (
+    ("closed loop", "controllers.py", "closed_loop"),  # exact RST interconnection
+    ("Routh", "passivity.py", "is_hurwitz"),
+    ("Re/|D|^2", "poly.py", "re_product_conj"),  # Re[N D*] and |D|^2 as polynomials in w^2
+    ("margin", "passivity.py", "_min_ratio"),  # float min Re Z; not part of the verdict
+    ("np.roots", "_polynomial_impl.py", "roots"),  # inside the margin
+    ("Sturm", "passivity.py", "nonnegative_on_halfline"),
+)
+
+
+def profile_certificate(prob: Any, calls: int = 500) -> list[dict[str, Any]]:
+    """cProfile ``certify_controller`` on every timed case; share of each stage.
+
+    cProfile inflates pure-Python call overhead, so the shares are indicative;
+    the absolute per-call figure is the profiled one.
+    """
+    import cProfile
+    import pstats
+
+    out = []
+    for case in timed_cases(prob):
+        ctrl, gains = case.cl.controller, case.cl.gains
+        fn = lambda: sea_tune.certify_controller(ctrl, prob.plant, gains)  # noqa: E731
+        fn()
+        prof = cProfile.Profile()
+        prof.enable()
+        for _ in range(calls):
+            fn()
+        prof.disable()
+        stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+
+        def cum(file: str, func: str) -> float:
+            return sum(v[3] for k, v in stats.items() if k[0].endswith(file) and k[2] == func)
+
+        total = cum("passivity.py", "certify_controller")
+        shares = {label: cum(f, fn_) / total for label, f, fn_ in PHASES} if total else {}
+        out.append({"case": case.label, "profiled_us_per_call": 1e6 * total / calls, "shares": shares})
+    return out
+
+
+def print_profile(rows: list[dict[str, Any]]) -> None:
+    print()
+    print("Profile of certify_controller (cProfile; share of its cumulative time)")
+    labels = [p[0] for p in PHASES]
+    print(f"{'case':<18} {'us/call':>8} " + " ".join(f"{lab:>11}" for lab in labels))
+    for r in rows:
+        print(
+            f"{r['case']:<18} {r['profiled_us_per_call']:8.0f} "
+            + " ".join(f"{100 * r['shares'].get(lab, 0.0):10.0f}%" for lab in labels)
+        )
+
+
 # -------------------------------------------------------------------- main
 
 
@@ -470,6 +525,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", metavar="FILE", help="also save every figure to FILE as JSON")
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per case and method (default 5)")
     ap.add_argument("--min-time", type=float, default=0.1, help="minimum seconds per repeat (default 0.1)")
+    ap.add_argument("--profile", action="store_true", help="also cProfile certify_controller per case")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -483,6 +539,9 @@ def main(argv: list[str] | None = None) -> int:
     print_summary(s)
     exact = run_exactness(prob)
     print_exactness(exact)
+    prof = profile_certificate(prob) if args.profile else None
+    if prof:
+        print_profile(prof)
     wall = time.perf_counter() - t0
     print(f"\nwall time {wall:.1f} s")
     # the figures are only attributable to one source state if it did not change mid-run
@@ -503,6 +562,7 @@ def main(argv: list[str] | None = None) -> int:
             "timed": rows,
             "summary": s,
             "exactness": exact,
+            "profile": prof,
             "wall_time_s": wall,
         }
         with open(args.json, "w", encoding="utf-8") as fh:

@@ -37,9 +37,9 @@ from .spec import TuneSpec, check_free, default_bounds, peak_from_damping, refer
 STATUSES = ("optimal", "infeasible", "iteration_limit", "solver_error", "not_certified")
 TWO_PI = 2.0 * math.pi
 BINDING_TOL = 1e-4
-#: "no worse than the reference" allows this relative slack, so that rounding in
-#: measuring the reference cannot make the reference itself infeasible
-REF_RTOL = 1e-9
+#: "no worse than the reference" allows this relative slack (2 ppm), twice the NLP's
+#: tightening, so that the reference design is itself strictly feasible on the grid
+REF_RTOL = 2e-6
 REF_TOL_DB = 20 * math.log10(1 + REF_RTOL)
 SENSOR_WORDS = {"torque": "torque", "motor_velocity": "motor-velocity", "output_acceleration": "output-acceleration"}
 
@@ -231,7 +231,10 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     ref_gains, ref_src = reference_design(controller, problem)
     ref_cl = closed_loop(controller, problem, ref_gains)
     flat_ref = ref_gains.as_dict()
-    free = list(spec.free if spec.free is not None else controller.tunable)
+    if spec.free is not None:
+        free = list(spec.free)
+    else:  # by default, gains at 0 in the reference (a PI instead of a PID) stay there: log-space needs > 0
+        free = [n for n in controller.tunable if flat_ref[n] > 0]
     check_free(controller, free, flat_ref)
     unknown_b = sorted(set(spec.bounds) - set(free))
     if unknown_b:
@@ -331,8 +334,9 @@ def check_all(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
 
 
 def gains_at(r: Resolved, values: Mapping[str, float]) -> Gains:
+    """Gains from free values (clipped into their bounds: IPOPT may step 1e-8 outside) and the fixed ones."""
     flat = dict(r.fixed)
-    flat.update({k: float(x) for k, x in values.items()})
+    flat.update({k: min(max(float(x), r.bounds[k][0]), r.bounds[k][1]) for k, x in values.items()})
     return r.controller.gains_from_dict(flat)
 
 
@@ -460,7 +464,7 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
         # the best grid optimum that verifies exactly wins; else refine the grid at the best one's violations
         best = ok[0]
         for s in ok:
-            vals = {n: math.exp(x) for n, x in zip(r.free, s.x)}
+            vals = _values(r, s.x)
             checks, stable = check_all(r, gains_at(r, vals))
             if stable and all(c.ok for c in checks):
                 info["certified_round"] = rnd
@@ -483,8 +487,13 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
                     nlp, lam = None, None  # out of slots: rebuild on the grown grid
         if added == 0:
             break
-    info["uncertified"] = {n: math.exp(x) for n, x in zip(r.free, best_x)} if best_x is not None else None
+    info["uncertified"] = _values(r, best_x) if best_x is not None else None
     return None, info
+
+
+def _values(r: Resolved, x: np.ndarray) -> dict[str, float]:
+    """Free gains from log values, clipped into their bounds."""
+    return {n: min(max(math.exp(xi), r.bounds[n][0]), r.bounds[n][1]) for n, xi in zip(r.free, x)}
 
 
 def _finish(r: Resolved, values: dict[str, float] | None, info: dict[str, Any], t0: float) -> TuneResult:

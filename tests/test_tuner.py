@@ -1,0 +1,176 @@
+"""The optimisation tuner: acceptance of the default cpid problem, alpha paths, statuses, JSON."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sea_tune as st
+from sea_tune.spec import TuneSpec
+from sea_tune.tuner import STATUSES, TuneResult, solve
+
+ROOT = Path(__file__).resolve().parents[1]
+W_TRACK = 2 * np.pi * np.logspace(-3, 0, 400)  # up to 1 Hz
+W_DENSE = 2 * np.pi * np.concatenate([[0.0], np.logspace(-4, 5, 20001)])
+
+
+@pytest.fixture(scope="module")
+def prob() -> st.Problem:
+    return st.default_problem()
+
+
+@pytest.fixture(scope="module")
+def cpid(prob) -> TuneResult:
+    return solve(prob, "cpid")
+
+
+def test_cpid_default_meets_every_acceptance_figure(prob, cpid):
+    assert cpid.status == "optimal" and cpid.success
+    ref = st.closed_loop("cpid", prob)
+    tuned = st.closed_loop("cpid", prob, cpid.gains)
+    rep, rrep = cpid.report, st.report(ref, prob)
+    assert rep.bandwidth_hz == pytest.approx(30.0, rel=1e-2)
+    # "no higher" to the tuner's documented 2 ppm (REF_RTOL): 2e-5 dB, far below the printed digits
+    rtol = 2e-6 + 1e-9
+    assert rep.resonance_peak_db <= rrep.resonance_peak_db + 20 * math.log10(1 + rtol)
+    for s in ("torque", "motor_velocity"):
+        assert rep.noise_asd_peak[s]["asd"] <= rrep.noise_asd_peak[s]["asd"] * (1 + rtol)
+    # |1 - H| no larger at any frequency up to 1 Hz (dense grid on top of the exact check)
+    e_t, e_r = np.abs(1 - tuned.H(W_TRACK)), np.abs(1 - ref.H(W_TRACK))
+    assert np.all(e_t <= e_r * (1 + rtol))
+    # exactly certified passive, and the certificate agrees with a dense grid
+    assert st.certify_controller(tuned.controller, prob.plant, cpid.gains).passive
+    assert np.min(tuned.Z(W_DENSE).real) >= -1e-12
+    # at least 3 dB lower mean |Z| over 0.1-10 Hz (log-spaced)
+    f = np.logspace(-1, 1, 200)
+    mean_db = lambda cl: float(np.mean(20 * np.log10(cl.Z.mag(2 * np.pi * f))))  # noqa: E731
+    assert mean_db(ref) - mean_db(tuned) >= 3.0
+    assert {"bandwidth", "passivity"} <= set(cpid.binding)
+    assert all(c["ok"] for c in cpid.checks)
+
+
+def test_deterministic(prob, cpid):
+    again = solve(prob, "cpid")
+    assert again.gains == cpid.gains
+    assert again.objective == cpid.objective
+
+
+@pytest.mark.parametrize("name", ["pd-dob", "fsft-dob", "pd-af", "fsft-af"])
+@pytest.mark.parametrize(("method", "variant"), [("nlp", "sos"), ("convex", "sos"), ("convex", "lp")])
+def test_alpha_from_tuner_equals_exact_alpha_max(prob, name, method, variant):
+    res = solve(prob, name, TuneSpec(method=method, convex_passivity=variant))
+    assert res.status == "optimal", res.message
+    exact = st.get_controller(name).tune(prob).alpha
+    assert res.gains.alpha == pytest.approx(exact, abs=1e-3)
+    assert res.gains.alpha <= exact * (1 + 1e-12)  # never past the exact limit
+    assert res.certificate.passive
+    assert "passivity" in res.binding
+
+
+def test_reference_not_passive_yet_solve_certifies(tmp_path):
+    path = ROOT / "problems" / "vallery_counterexample.toml"
+    p = st.load_problem(path)
+    g = p.cpid
+    # Vallery's rules hold ...
+    assert g.KPi > p.plant.inertia and g.KIi < 0.5 * g.KPi and g.KIo < 0.5 * g.KPo
+    # ... but the exact certificate fails
+    assert not st.certify_controller(st.get_controller("cpid"), p.plant, g).passive
+    res = solve(p, "cpid")
+    assert res.status == "optimal"
+    assert res.certificate.passive and not res.reference.passive
+    assert "NOT passive" in res.message
+    from sea_tune.cli import format_solve
+
+    assert "the reference is NOT passive" in format_solve(res)
+
+
+def test_infeasible_spec_names_the_conflict(prob):
+    res = solve(prob, "fsft", bandwidth_hz=300.0)
+    assert res.status == "infeasible"
+    assert "conflict" in res.message and "noise" in res.message
+    assert res.gains is None
+
+
+def test_constant_constraint_that_fails_is_infeasible(prob):
+    # an add-on cannot change H, so a tighter resonance peak than its inner loop's is infeasible
+    res = solve(prob, "pd-dob", TuneSpec(method="nlp", resonance_peak_db=0.5))
+    assert res.status == "infeasible"
+    assert "does not depend on the free gains" in res.message
+
+
+def test_tuner_without_reference_uses_vallery_start(prob):
+    from dataclasses import replace
+
+    p = replace(prob, cpid=None)
+    res = solve(p, "cpid")
+    assert res.status == "optimal"
+    assert "Vallery-style" in res.reference_source and "Vallery-style" in res.message
+
+
+def test_json_round_trip(cpid, tmp_path):
+    d = cpid.to_dict()
+    text = json.dumps(d)
+    back = TuneResult.from_dict(json.loads(text))
+    assert back.gains == cpid.gains and back.status == cpid.status
+    assert back.report == cpid.report
+    assert back.to_dict() == d
+    out = tmp_path / "r.json"
+    cpid.write(out)
+    assert json.loads(out.read_text()) == d
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary left behind
+
+
+def test_json_has_the_analyze_object(prob, cpid):
+    d = cpid.to_dict()
+    (ana,) = st.analyze(prob, ["cpid"]).to_dict()["controllers"]
+    assert set(ana) <= set(d)
+    for key in ("status", "objective", "solve_time_s", "binding"):
+        assert key in d
+    assert d["status"] in STATUSES
+
+
+def test_warm_start(prob, cpid):
+    res = solve(prob, "cpid", bandwidth_hz=31.0, warm_start=cpid)
+    assert res.status == "optimal"
+    assert res.report.bandwidth_hz == pytest.approx(31.0, rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        (dict(free=["KX"]), r"tune\.free: unknown gain\(s\) \['KX'\] for cpid"),
+        (dict(bounds={"KPo": [2.0, 1.0]}), r"tune\.bounds\.KPo must have low < high"),
+        (dict(bounds={"KPi": [1.0, 2.0]}, free=["KPo"]), r"tune\.bounds names \['KPi'\], which are not free"),
+        (dict(noise_asd_max={"output_acceleration": 0.1}), r"cpid does not use sensor\(s\) \['output_acceleration'\]"),
+        (dict(method="gradient"), r"tune\.method must be one of auto, nlp, convex"),
+        (dict(multistart=0), r"tune\.multistart must be an integer >= 1"),
+    ],
+)
+def test_bad_specs(prob, spec, match):
+    with pytest.raises(st.SeaTuneError, match=match):
+        solve(prob, "cpid", TuneSpec(**spec))
+
+
+def test_tune_table_in_problem_file(tmp_path):
+    text = (ROOT / "problems" / "symbitron.toml").read_text() + "\n[tune]\nbandwidth_hz = 35.0\nmultistart = 2\n"
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    p = st.load_problem(path)
+    res = solve(p, "cpid")
+    assert res.status == "optimal" and res.report.bandwidth_hz == pytest.approx(35.0, rel=1e-3)
+    path.write_text(text + "colour = 'red'\n")
+    with pytest.raises(st.ProblemFileError, match=r"unknown key\(s\) tune\.colour"):
+        solve(st.load_problem(path), "cpid")
+
+
+def test_fsft_and_mrac_tune(prob):
+    for name in ("fsft", "mrac", "pd"):
+        res = solve(prob, name)
+        assert res.status == "optimal", (name, res.message)
+        assert res.report.bandwidth_hz == pytest.approx(30.0, rel=1e-3)
+        # no worse than the analytic design it starts from (same 200-point band mean)
+        assert res.report.impedance_db_mean <= st.report(st.closed_loop(name, prob), prob).impedance_db_mean + 1e-6
