@@ -316,9 +316,12 @@ def run_timed(prob: Any, repeat: int, min_time: float) -> list[dict[str, Any]]:
         ip_tf = ispassive_verdict(z_tf)
         ctrl, gains = case.cl.controller, case.cl.gains
         t_cert, n_cert = best_time(lambda: sea_tune.certify_controller(ctrl, plant, gains), repeat, min_time)
+        # the exact verdict alone (what ispassive answers), without locating min Re Z
+        t_verd, _ = best_time(lambda: sea_tune.certify_controller(ctrl, plant, gains, margin=False), repeat, min_time)
+        verdict_only = sea_tune.certify_controller(ctrl, plant, gains, margin=False).passive
         t_ss, n_ss = best_time(swallow(lambda: control.ispassive(z_ss)), repeat, min_time)
         t_tf, n_tf = best_time(swallow(lambda: control.ispassive(z_tf)), repeat, min_time)
-        agree = ip_ss["error"] is None and ip_ss["passive"] == cert["passive"]
+        agree = ip_ss["error"] is None and ip_ss["passive"] == cert["passive"] == verdict_only
         rows.append(
             {
                 "case": case.label,
@@ -333,6 +336,8 @@ def run_timed(prob: Any, repeat: int, min_time: float) -> list[dict[str, Any]]:
                 "tf_ss_same_verdict": ip_ss["passive"] == ip_tf["passive"] and ip_ss["error"] == ip_tf["error"],
                 "agree": agree,
                 "t_certificate_s": t_cert,
+                "t_verdict_s": t_verd,
+                "ratio_verdict_ss": t_ss / t_verd,
                 "n_certificate": n_cert,
                 "t_ispassive_ss_s": t_ss,
                 "n_ispassive_ss": n_ss,
@@ -390,7 +395,7 @@ def print_timed(rows: list[dict[str, Any]]) -> None:
     print("Timed cases (ms per call, best of repeats; ratio = ispassive(ss) / certificate; ord = order of Z)")
     head = (
         f"{'case':<18} {'ord':>3} {'certificate':<12} {'ispassive(ss)':<34} {'agree':<5} "
-        f"{'cert ms':>8} {'isp(ss) ms':>10} {'isp(tf) ms':>10} {'ratio':>7}"
+        f"{'cert ms':>8} {'verdict ms':>10} {'isp(ss) ms':>10} {'isp(tf) ms':>10} {'ratio':>7} {'ratio(v)':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -398,8 +403,8 @@ def print_timed(rows: list[dict[str, Any]]) -> None:
         print(
             f"{r['case']:<18} {r['z_order']:>3} {str(r['certificate']['passive']):<12} "
             f"{fmt_ispassive(r['ispassive_ss']):<34} {'yes' if r['agree'] else 'NO':<5} "
-            f"{r['t_certificate_s'] * 1e3:8.3f} {r['t_ispassive_ss_s'] * 1e3:10.3f} "
-            f"{r['t_ispassive_tf_s'] * 1e3:10.3f} {r['ratio_ss']:7.1f}"
+            f"{r['t_certificate_s'] * 1e3:8.3f} {r['t_verdict_s'] * 1e3:10.3f} {r['t_ispassive_ss_s'] * 1e3:10.3f} "
+            f"{r['t_ispassive_tf_s'] * 1e3:10.3f} {r['ratio_ss']:7.1f} {r['ratio_verdict_ss']:8.1f}"
         )
     for r in rows:
         for key in ("ispassive_ss", "ispassive_tf"):
@@ -416,7 +421,11 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     s_ss = sum(r["t_ispassive_ss_s"] for r in rows)
     s_tf = sum(r["t_ispassive_tf_s"] for r in rows)
     ratios = [r["ratio_ss"] for r in rows]
+    s_verd = sum(r["t_verdict_s"] for r in rows)
     return {
+        "sum_verdict_s": s_verd,
+        "aggregate_ratio_verdict_ss": s_ss / s_verd,
+        "min_case_ratio_verdict_ss": min(r["ratio_verdict_ss"] for r in rows),
         "sum_certificate_s": s_cert,
         "sum_ispassive_ss_s": s_ss,
         "sum_ispassive_tf_s": s_tf,
@@ -440,6 +449,10 @@ def print_summary(s: dict[str, Any]) -> None:
         f"given, {s['aggregate_ratio_tf']:.1f}x with the transfer function given"
     )
     print(f"Per-case ratio (ss): min {s['min_case_ratio_ss']:.1f}x, max {s['max_case_ratio_ss']:.1f}x")
+    print(
+        f"Verdict only (margin=False): sum {s['sum_verdict_s'] * 1e3:.3f} ms, aggregate {s['aggregate_ratio_verdict_ss']:.1f}x, "
+        f"per-case min {s['min_case_ratio_verdict_ss']:.1f}x"
+    )
     if s["cases_below_target"]:
         print(f"Below {TARGET_SPEEDUP:g}x: {', '.join(s['cases_below_target'])}")
     print("Verdicts: " + ("all agree" if not s["disagreements"] else "DISAGREE on " + ", ".join(s["disagreements"])))

@@ -112,8 +112,16 @@ def _sturm_count(p: QPoly, lo: Any, hi: Any | None) -> int:
 
     Requires ``p(lo) != 0`` and ``p(hi) != 0``.
     """
+    return _sturm(p, lo, hi)[0]
+
+
+def _sturm(p: QPoly, lo: Any, hi: Any | None) -> tuple[int, bool]:
+    """Sturm count in ``(lo, hi)`` and whether ``p`` is square-free.
+
+    The remainder chain ends at ``gcd(p, p')``: a constant means every root is simple.
+    """
     if len(p) <= 1:
-        return 0
+        return 0, True
     seq = [p, _deriv(p)]
     while len(seq[-1]) > 1:
         rem = _divmod(seq[-2], seq[-1])[1]
@@ -123,7 +131,7 @@ def _sturm_count(p: QPoly, lo: Any, hi: Any | None) -> int:
         seq.append([-c / scale for c in rem])
     at_lo = [_peval(q, lo) for q in seq]
     at_hi = [q[-1] for q in seq] if hi is None else [_peval(q, hi) for q in seq]
-    return _sign_changes(at_lo) - _sign_changes(at_hi)
+    return _sign_changes(at_lo) - _sign_changes(at_hi), len(seq[-1]) == 1
 
 
 def _deflate(p: QPoly, c: Any) -> tuple[QPoly, int]:
@@ -223,8 +231,11 @@ def nonnegative_on_interval(
     sign = -1 if flip else 1  # sign of r / p inside the interval
     if sign * _peval(p, qlo) < 0:
         return False, False
-    if _sturm_count(p, qlo, qhi) == 0:
+    count, squarefree = _sturm(p, qlo, qhi)
+    if count == 0:
         return True, False
+    if squarefree:  # a simple root inside: r changes sign there
+        return False, False
     for x in probes:
         qx = Q(float(x))
         if qlo < qx and (qhi is None or qx < qhi) and sign * _peval(p, qx) < 0:
@@ -272,7 +283,7 @@ class PassivityCertificate:
     reason: str
 
 
-def certify(num: Sequence[float | Any], den: Sequence[float | Any]) -> PassivityCertificate:
+def certify(num: Sequence[float | Any], den: Sequence[float | Any], *, margin: bool = True) -> PassivityCertificate:
     """Certify the passivity of ``Z = num/den`` exactly (no frequency grid).
 
     The verdict is exact for the coefficients as given: floats are taken at
@@ -285,19 +296,25 @@ def certify(num: Sequence[float | Any], den: Sequence[float | Any]) -> Passivity
     ----------
     num, den : sequence of float or exact rational
         Ascending coefficients of the numerator and denominator of Z(s).
+    margin : bool
+        Also locate ``min Re Z`` (floating point, about half the cost); with
+        False only the exact verdict is computed and the margin fields are NaN.
     """
     nq, dq = _q(num), _q(den)
     stable = is_hurwitz(dq)
     r = re_product_conj(nq, dq)
-    min_re, w_min = _min_ratio(r, abs2(dq))
-    nonneg, touches = nonnegative_on_halfline(r, (w_min * w_min,))
+    if margin:
+        min_re, w_min = _min_ratio([float(c) for c in r], abs2([float(c) for c in dq]))
+    else:
+        min_re, w_min = math.nan, math.nan
+    nonneg, touches = nonnegative_on_halfline(r, (w_min * w_min,) if margin else ())
     hz = w_min / (2.0 * math.pi)
     if not stable:
         reason = "not passive: the closed loop is unstable (denominator not Hurwitz)"
     elif not nonneg:
-        reason = f"not passive: Re Z < 0, min {min_re:.4g} N m s/rad at {hz:.4g} Hz"
+        reason = f"not passive: Re Z < 0, min {min_re:.4g} N m s/rad at {hz:.4g} Hz" if margin else "not passive: Re Z < 0 somewhere"
     elif touches:
-        reason = f"marginally passive: Re Z touches 0 at {hz:.4g} Hz"
+        reason = f"marginally passive: Re Z touches 0 at {hz:.4g} Hz" if margin else "marginally passive: Re Z touches 0"
     else:
         reason = "passive: stable and Re Z(jw) >= 0 for all w"
     return PassivityCertificate(
@@ -328,14 +345,15 @@ def _min_ratio(r: Sequence[Any], d: Sequence[Any]) -> tuple[float, float]:
 # ----------------------------------------------------------------- exact alpha
 
 
-def certify_controller(controller: Controller, plant: Plant, gains: Gains) -> PassivityCertificate:
+def certify_controller(controller: Controller, plant: Plant, gains: Gains, *, margin: bool = True) -> PassivityCertificate:
     """Exact passivity certificate of a controller's apparent impedance.
 
     The closed loop is built in rational arithmetic from the parameter values,
     so the verdict is exact for the model with exactly these parameters.
+    ``margin=False`` skips locating min Re Z; see :func:`certify`.
     """
     cl = controller.closed_loop(plant, gains, exact=True)
-    return certify(cl.z_num, cl.char)
+    return certify(cl.z_num, cl.char, margin=margin)
 
 
 def alpha_max(addon: Addon, plant: Plant, inner: Gains, filter_hz: float) -> float:

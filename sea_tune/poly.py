@@ -15,6 +15,8 @@ from collections.abc import Sequence
 import math
 from typing import Any
 
+from ._exact import Q
+
 Poly = list[Any]
 
 
@@ -106,8 +108,8 @@ def pderiv(a: Sequence[Any]) -> Poly:
 
 def _log2_abs(c: Any) -> int:
     """log2|c| to within 1, for a nonzero float or exact rational, without overflow."""
-    from ._exact import Q
-
+    if isinstance(c, float):
+        return math.frexp(c)[1]
     q = Q(c)
     return abs(q.numerator).bit_length() - q.denominator.bit_length()
 
@@ -122,19 +124,31 @@ def x_scale_pow2(p: Sequence[Any]) -> int:
 
 
 def _normalised(p: Sequence[Any], e: int) -> tuple[list[float], float]:
-    """``p(2**e * y)`` as floats scaled to max |coef| = 1, and log2 of the removed factor."""
-    from ._exact import Q
+    """``p(2**e * y)`` as floats scaled to max |coef| = 1, and log2 of the removed factor.
 
-    q = [Q(c) * (Q(2) ** (e * i)) for i, c in enumerate(p)]
+    Powers of two scale floats exactly, so the float route is taken when the
+    coefficients fit; exact rationals are the fallback for extreme ones.
+    """
+    q = list(p)
     while len(q) > 1 and q[-1] == 0:
         q.pop()
-    nz = [c for c in q if c != 0]
+    try:
+        f = [math.ldexp(float(c), e * i) for i, c in enumerate(q)]
+        if all(math.isfinite(x) and (x != 0.0 or c == 0) for x, c in zip(f, q)):
+            big = max((abs(x) for x in f), default=0.0)
+            if big == 0.0:
+                return [0.0], 0.0
+            k = math.frexp(big)[1]
+            return [math.ldexp(x, -k) for x in f], float(k)
+    except OverflowError:
+        pass
+    qq = [Q(c) * (Q(2) ** (e * i)) for i, c in enumerate(q)]
+    nz = [c for c in qq if c != 0]
     if not nz:
         return [0.0], 0.0
-    m = max(_log2_abs(c) for c in nz)
-    k = round(m)
+    k = max(_log2_abs(c) for c in nz)
     scale = Q(2) ** k if k >= 0 else 1 / Q(2) ** (-k)
-    return [float(c / scale) for c in q], float(k)
+    return [float(c / scale) for c in qq], float(k)
 
 
 def positive_real_roots(p: Sequence[float]) -> list[float]:
@@ -148,9 +162,17 @@ def positive_real_roots(p: Sequence[float]) -> list[float]:
     # leading coefficients 1e-100 below the rest only carry roots beyond ~1e100
     while len(q) > 1 and abs(q[-1]) <= 1e-100 * big:
         q.pop()
+    while len(q) > 1 and q[0] == 0.0:  # roots at 0 are not positive
+        q.pop(0)
     if len(q) < 2:
         return []
-    rts = np.roots(q[::-1])
+    # companion matrix eigenvalues, as np.roots does, without its input handling
+    n = len(q) - 1
+    comp = np.zeros((n, n))
+    comp[0, :] = [-c / q[-1] for c in q[-2::-1]]
+    if n > 1:
+        comp[np.arange(1, n), np.arange(n - 1)] = 1.0
+    rts = np.linalg.eigvals(comp)
     keep = (np.abs(rts.imag) <= 1e-7 * np.maximum(1.0, np.abs(rts))) & (rts.real > 0)
     return sorted(float(x) for x in rts[keep].real)
 
