@@ -6,6 +6,7 @@ The public API:
 * :data:`CONTROLLERS`, :func:`get_controller` and the gains types
 * :func:`closed_loop`, :func:`analyze`, :func:`report`
 * :func:`certify`, :func:`certify_controller`, :func:`alpha_max`
+* :func:`solve`, :class:`TuneSpec`, :class:`TuneResult` (the optimisation tuner)
 """
 
 from .analysis import AnalysisResult, ClosedLoop, ControllerReport, Rational, analyze, closed_loop, report
@@ -31,12 +32,15 @@ from .errors import (
 from .passivity import PassivityCertificate, alpha_max, certify, certify_controller
 from .plant import Plant, Sensors
 from .problem import AddonSpec, AnalysisSettings, Problem, Target, default_problem, load_problem
+from .spec import TuneSpec
+from .tuner import STATUSES, TuneResult, solve
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CONTROLLERS",
     "PAPER_CONTROLLERS",
+    "STATUSES",
     "AddonGains",
     "AddonSpec",
     "AnalysisResult",
@@ -58,6 +62,8 @@ __all__ = [
     "Sensors",
     "Target",
     "TorqueFeedbackGains",
+    "TuneResult",
+    "TuneSpec",
     "UnattainableTargetError",
     "UnknownControllerError",
     "alpha_max",
@@ -69,4 +75,5 @@ __all__ = [
     "get_controller",
     "load_problem",
     "report",
+    "solve",
 ]

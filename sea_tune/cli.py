@@ -104,6 +104,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from .spec import spec_from_problem
     from .tuner import solve
 
+    if args.out:  # fail before the solve, not after it
+        from pathlib import Path
+
+        folder = Path(args.out).parent
+        if not folder.is_dir():
+            raise SeaTuneError(f"--out: folder {folder} does not exist; create it or choose another path")
     prob = load_problem(args.problem)
     spec = spec_from_problem(prob)
     if args.method is not None:

@@ -86,3 +86,47 @@ def test_missing_cpid_is_skipped_and_said(tmp_path):
     r = run("analyze", "--problem", str(prob), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "skipped cpid" in r.stdout
+
+
+def test_solve_default_summary_and_exit_0(tmp_path):
+    r = run("solve", "--controller", "cpid", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "status optimal" in r.stdout
+    assert "binding:" in r.stdout and "reference" in r.stdout
+    assert "dB lower than the reference" in r.stdout
+
+
+def test_solve_json_and_out(tmp_path):
+    out = tmp_path / "res.json"
+    r = run("solve", "--controller", "pd-dob", "--json", "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert json.loads(out.read_text()) == doc
+    for key in ("name", "gains", "bandwidth_hz", "passive", "min_re_z", "noise_rms", "status", "objective", "solve_time_s", "binding"):
+        assert key in doc
+    assert doc["status"] == "optimal" and doc["passive"] is True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res.json"]
+
+
+def test_solve_infeasible_exit_1_with_conflict_in_words(tmp_path):
+    out = tmp_path / "res.json"
+    r = run("solve", "--controller", "fsft", "--bandwidth-hz", "300", "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 1
+    assert "status infeasible" in r.stdout and "conflict" in r.stdout
+    assert json.loads(out.read_text())["status"] == "infeasible"
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("solve", "--controller", "lqr"), "unknown controller 'lqr'"),
+        (("solve", "--bandwidth-hz", "-3"), "--bandwidth-hz must be a positive number"),
+        (("solve", "--bandwidth-hz", "nan"), "--bandwidth-hz must be a positive number"),
+        (("solve", "--out", "/nonexistent/dir/r.json"), "folder /nonexistent/dir does not exist"),
+    ],
+)
+def test_solve_user_errors_exit_2(tmp_path, args, needle):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert needle in r.stderr and "Traceback" not in r.stderr
