@@ -8,13 +8,14 @@ is exactly what ``--json`` prints.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import control
 import numpy as np
-from scipy.integrate import quad
+from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
 from .controllers import CONTROLLERS, PAPER_CONTROLLERS, ClosedLoopPolys, Controller, Gains, get_controller
@@ -122,11 +123,20 @@ def noise_rms(t: Rational, sigma: float, band_hz: tuple[float, float]) -> float:
     """
     lo, hi = band_hz
     g = lambda f: float(t.mag(TWO_PI * f)) ** 2  # noqa: E731
-    # split at the resonance so quad sees the peak
+    # split at the resonance and at decades so quad sees every feature
     _, wpk = peak_gain(t)
-    pts = [p for p in (wpk / TWO_PI,) if lo < p < hi]
-    val, _ = quad(g, lo, hi, points=pts or None, limit=200, epsabs=0.0, epsrel=1e-10)
-    return sigma * math.sqrt(val / (hi - lo))
+    pts = sorted({p for p in [wpk / TWO_PI] + [10.0**k for k in range(-3, 6)] if lo < p < hi})
+    edges = [lo, *pts, hi]
+    total = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IntegrationWarning)
+        for a, b in zip(edges, edges[1:]):
+            try:
+                total += quad(g, a, b, limit=200, epsabs=0.0, epsrel=1e-9)[0]
+            except IntegrationWarning:  # roundoff-limited: a dense composite rule is exact enough
+                f = np.linspace(a, b, 20001)
+                total += float(np.trapezoid(t.mag(TWO_PI * f) ** 2, f))
+    return sigma * math.sqrt(total / (hi - lo))
 
 
 def impedance_db_mean(z: Rational, band_hz: tuple[float, float], n: int = 200) -> float:
