@@ -246,14 +246,17 @@ class ControllerReport:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: non-finite floats become ``None``."""
-        return _json_safe(asdict(self))
+        return json_safe(asdict(self))
 
 
-def _json_safe(x: Any) -> Any:
+def json_safe(x: Any) -> Any:
+    """Nested dicts/lists with numpy floats made plain and non-finite floats made ``None`` (JSON null)."""
     if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
+        return {k: json_safe(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
+        return [json_safe(v) for v in x]
+    if isinstance(x, np.floating):
+        x = float(x)
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x

@@ -355,9 +355,9 @@ class Controller(ABC):
     def closed_loop(self, plant: Plant, gains: Gains, *, exact: bool = False) -> ClosedLoopPolys:
         """Closed-loop polynomials with numeric gains.
 
-        With ``exact=True`` the arithmetic runs on exact rationals
-        copies of the (binary) parameter values, so structural cancellations
-        are exact; this is what the passivity certificate uses.
+        With ``exact=True`` the arithmetic runs on exact rational copies of
+        the (binary) parameter values, so structural cancellations are exact;
+        this is what the passivity certificate uses.
         """
         g = gains_mapping(gains)
         p: Any = plant

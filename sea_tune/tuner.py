@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import ControllerReport, closed_loop, report
+from .analysis import ControllerReport, closed_loop, json_safe, report
 from .constraints import Check, Constraint, verify, x_polys
 from .controllers import Addon, Controller, Gains, get_controller
 from .errors import ParameterError
@@ -114,7 +114,7 @@ class TuneResult:
             message=self.message,
             spec=self.spec,
         )
-        return _finite(base)
+        return json_safe(base)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> TuneResult:
@@ -178,18 +178,6 @@ def _cert_dict(c: PassivityCertificate) -> dict[str, Any]:
 
 def _inf(x: Any) -> Any:
     return math.inf if x is None else x
-
-
-def _finite(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, np.floating):
-        return _finite(float(x))
-    return x
 
 
 def _report_from_dict(d: Mapping[str, Any]) -> ControllerReport:
@@ -537,7 +525,7 @@ def _finish(r: Resolved, values: dict[str, float] | None, info: dict[str, Any], 
     else:
         statuses = [s.status for s in failed or []]
         if "infeasible" in statuses and nlp is not None:
-            status, msg = _diagnose(r, nlp)
+            status, msg = _diagnose(r)
         elif "iteration_limit" in statuses:
             status, msg = "iteration_limit", "IPOPT reached its iteration limit from every start; try more tune.multistart or looser bounds."
         else:
@@ -552,10 +540,10 @@ def _check_dict(c: Check, words: Mapping[str, str]) -> dict[str, Any]:
 
 
 def _clean(info: dict[str, Any]) -> dict[str, Any]:
-    return json.loads(json.dumps(_finite(info), default=str))
+    return json.loads(json.dumps(json_safe(info), default=str))
 
 
-def _diagnose(r: Resolved, nlp: Any) -> tuple[str, str]:
+def _diagnose(r: Resolved) -> tuple[str, str]:
     """Explain infeasibility: minimise the total violation with one slack per constraint."""
     from .nlp import TunerNLP
 
