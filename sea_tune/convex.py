@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._exact import Q
 from .controllers import ExactPlant, _exact, closed_loop_polys
+from .analysis import closed_loop
 from .passivity import _q, _sub, nonnegative_on_halfline
 from .poly import eval_jw, psub, re_product_conj
 
@@ -196,3 +198,172 @@ def _sos_constraints(a: list[Any], b: list[Any], alpha: Any) -> list[Any]:
                 expr = expr + P1[i, k - 1 - i]
         cons.append(expr == ak[k] - alpha * bk[k])
     return cons
+
+
+# ------------------------------------------------ cascaded PID: outer gains
+
+OUTER = ("KPo", "KIo", "KDo")
+PASSIVITY_EPS = 1e-5  # cos(phase Z) on the grid, and the relative tightening of magnitude bounds:
+TIGHTEN = 1e-5  # margins that cover the curvature between grid points, so the exact check passes
+
+
+def solve_cpid_outer(r: Resolved, start: Mapping[str, float]) -> tuple[dict[str, float] | None, dict[str, Any]]:
+    """Polish the outer-loop gains of a cascaded PID for fixed inner gains, by sequential convex programming.
+
+    ``start`` must satisfy the spec (an NLP answer): every step keeps it so.
+
+    With K_Pi, K_Ii fixed, the characteristic polynomial, the torque transfer's
+    numerator and the torque-noise numerator are affine in (K_Po, K_Io, K_Do),
+    while Z's numerator, the velocity-noise numerator and ``char - k N_d`` (so
+    ``1 - H``) do not depend on them. Passivity ``Re[N_z conj(char)] >= 0`` is
+    therefore linear, and every magnitude bound ``|u(g)| <= c |char(g)|`` (or
+    ``>=``) becomes a second-order cone once the norm on the non-convex side is
+    replaced by its linear lower bound at the current point (a
+    convex-concave step: each iterate stays feasible). The objective
+    ``-mean log|char|`` is linearised in a trust region. The result is decided
+    exactly like every other answer; violations add grid points.
+    """
+    import cvxpy as cp
+
+    from .tuner import check_all, gains_at, initial_grids, objective_value
+
+    ctrl, plant = r.controller, r.problem.plant
+    free = [n for n in r.free if n in OUTER]
+    held = [n for n in r.free if n not in OUTER]
+    info: dict[str, Any] = {"method": "convex (cvxpy + Clarabel): sequential SOCP in the outer cascaded-PID gains",
+                            "held_fixed": held, "rounds": [], "iterations": 0}
+    if not free:
+        info.update(status="solver_error", message="the convex cascaded-PID path optimises KPo, KIo, KDo; none of them is free")
+        return None, info
+    values = dict(start)
+    base = {**r.fixed, **values}
+
+    def polys(outer: Mapping[str, float]) -> Any:
+        g = ctrl.nest({**base, **outer})
+        return closed_loop_polys(ctrl.law(plant, g), plant.inertia, plant.damping, plant.stiffness)
+
+    zero = {n: 0.0 for n in free}
+    fixed_outer = {n: base[n] for n in OUTER if n not in free}
+    p0 = polys({**zero, **fixed_outer})
+    units = [polys({**zero, **fixed_outer, n: 1.0}) for n in free]
+    grids = initial_grids(r)
+    f0 = r.omega0 / TWO_PI
+    if "tracking" in grids:  # the w -> 0 limit, well resolved here as 1 - H has exact zeros
+        grids["tracking"] = np.unique(np.concatenate([[1e-6 * f0], grids["tracking"]]))
+
+    def affine(attr: str, key: str | None, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        get = (lambda p: getattr(p, attr)) if key is None else (lambda p: getattr(p, attr)[key])  # noqa: E731
+        c0 = _cplx(get(p0), w)
+        cols = np.stack([_cplx(get(u), w) - c0 for u in units], axis=1)
+        return c0, cols
+
+    def expr(c0: np.ndarray, cols: np.ndarray, g: Any) -> tuple[Any, Any]:
+        return c0.real + cp.matmul(cols.real, g), c0.imag + cp.matmul(cols.imag, g)
+
+    lo = np.array([r.bounds[n][0] for n in free])
+    hi = np.array([r.bounds[n][1] for n in free])
+    cur = np.array([values[n] for n in free])
+    best_f = f_start = objective_value(r, gains_at(r, values))
+    rho = 2.0
+    w_obj = TWO_PI * r.objective_hz
+    d_obj0, d_obj = affine("char", None, w_obj)
+    by = {c.name: c for c in r.constraints}
+    for rnd in range(r.spec.max_cuts + 1):
+        for _ in range(40):
+            g = cp.Variable(len(free))
+            cons = [g >= np.maximum(lo, cur / rho), g <= np.minimum(hi, cur * rho)]
+            for name, con in by.items():
+                if con.name == "bandwidth_eq" or name not in grids and not con.point:
+                    continue
+                w = TWO_PI * (np.array([con.lo_hz]) if con.point else grids[name])
+                dc0, dcols = affine("char", None, w)
+                d_re, d_im = expr(dc0, dcols, g)
+                dk = dc0 + dcols @ cur
+                lin_d = cp.multiply(dk.real / np.abs(dk), d_re) + cp.multiply(dk.imag / np.abs(dk), d_im)  # <= |char(g)|
+                if name in ("passivity", "passivity_margin"):
+                    nz = _cplx(p0.z_num, w)
+                    re = cp.multiply(nz.real, d_re) + cp.multiply(nz.imag, d_im)  # Re[N_z conj(char)]
+                    if name == "passivity":
+                        cons.append(re / np.abs(nz * dk) >= PASSIVITY_EPS)
+                    else:
+                        cons.append(re - con.c * (cp.square(d_re) + cp.square(d_im)) >= 0)
+                    continue
+                if name.startswith("bandwidth") or name == "resonance_peak":
+                    u0, ucols = affine("h_num", None, w)
+                elif name.startswith("noise:"):
+                    u0, ucols = affine("t_num", name.split(":", 1)[1], w)
+                elif name == "tracking":
+                    e0, ecols = affine("char", None, w)
+                    h0, hcols = affine("h_num", None, w)
+                    u0, ucols = e0 - h0, ecols - hcols
+                else:  # pragma: no cover - every constraint kind is handled above
+                    raise AssertionError(name)
+                u_re, u_im = expr(u0, ucols, g)
+                if con.extra_a is not None:  # tracking against the reference curve: c(w) = |1 - H_ref|
+                    x = w * w
+                    ratio = np.sqrt(np.polyval([float(v) for v in con.extra_b][::-1], x) / np.polyval([float(v) for v in con.extra_a][::-1], x))
+                    bound = ratio * math.sqrt(con.c)
+                else:
+                    bound = np.full(w.size, math.sqrt(con.c))
+                # each row normalised by |char| and by its bound, so that every row is O(1) for the solver
+                scale = np.abs(dk)
+                su = scale * bound
+                if con.sense == "<=":
+                    mag = cp.norm(cp.vstack([u_re / su, u_im / su]), 2, axis=0)
+                    cons.append(mag <= (1 - TIGHTEN) * (lin_d / scale))
+                else:
+                    uk = u0 + ucols @ cur
+                    lin_u = cp.multiply(uk.real / np.abs(uk), u_re) + cp.multiply(uk.imag / np.abs(uk), u_im)
+                    cons.append(lin_u / su >= (1 + TIGHTEN) * cp.norm(cp.vstack([d_re / scale, d_im / scale]), 2, axis=0))
+            dk_obj = d_obj0 + d_obj @ cur
+            ob_re, ob_im = expr(d_obj0, d_obj, g)
+            # maximise the linearised mean log|char| over the objective band
+            lin = cp.sum(cp.multiply(dk_obj.real / np.abs(dk_obj) ** 2, ob_re) + cp.multiply(dk_obj.imag / np.abs(dk_obj) ** 2, ob_im))
+            prob = cp.Problem(cp.Maximize(lin / w_obj.size), cons)
+            try:
+                prob.solve(solver=cp.CLARABEL)
+                raw = str(prob.status)
+            except cp.error.SolverError as exc:
+                raw = f"solver_error: {exc}"
+            info["iterations"] += 1
+            status = CVXPY_STATUS.get(raw, "solver_error")
+            if status != "optimal" or g.value is None:
+                info.setdefault("step_failures", []).append(raw)
+                if rho > 1.001:
+                    rho = 1.0 + (rho - 1.0) / 4
+                    continue
+                if info["iterations"] == 1:
+                    info.update(status=status, message=f"Clarabel returned {raw} in the cascaded-PID outer-gain step.")
+                    return None, info
+                break  # the trust region has collapsed: no further progress from this point
+            trial = np.clip(np.asarray(g.value, float), lo, hi)
+            tv = {**values, **dict(zip(free, trial))}
+            try:
+                tg = gains_at(r, tv)
+                f_new = objective_value(r, tg)
+                stable = bool(np.all(closed_loop(ctrl, r.problem, tg).H.poles().real < 0))
+            except Exception:  # noqa: BLE001 - an invalid trial point is a rejected step
+                f_new, stable = math.inf, False
+            if stable and f_new < best_f - 1e-9:
+                cur, values, best_f = trial, tv, f_new
+                rho = min(rho * 1.5, 4.0)
+            else:
+                rho = 1.0 + (rho - 1.0) / 4
+            if rho < 1.0 + 1e-4:
+                break
+        checks, stable = check_all(r, gains_at(r, values))
+        info["rounds"].append({"objective": best_f, "violated": [c.name for c in checks if not c.ok]})
+        if stable and all(c.ok for c in checks):
+            info["certified_round"] = rnd
+            return values, info
+        added = 0
+        for c in checks:
+            if not c.ok and c.violations and c.name in grids:
+                grids[c.name] = np.unique(np.concatenate([grids[c.name], c.violations]))
+                added += len(c.violations)
+        if added == 0:
+            break
+        # restart from the feasible start on the refined grid: the steps keep feasibility only from a feasible point
+        values, cur, best_f, rho = dict(start), np.array([start[n] for n in free]), f_start, 2.0
+    info.update(status="not_certified", message="the convex cascaded-PID path found no point that passes every exact check.")
+    return None, info

@@ -400,16 +400,25 @@ def solve(
             if n in ws:
                 lo, hi = r.bounds[n]
                 r.start[n] = min(max(float(ws[n]), lo), hi)
-    use_convex = sp.method == "convex" or (sp.method == "auto" and isinstance(ctrl, Addon) and r.free == ["alpha"])
-    if use_convex:
-        from .convex import solve_alpha
+    alpha_only = isinstance(ctrl, Addon) and r.free == ["alpha"]
+    if sp.method == "convex" or (sp.method == "auto" and alpha_only):
+        from .convex import solve_alpha, solve_cpid_outer
 
-        if not (isinstance(ctrl, Addon) and r.free == ["alpha"]):
+        if alpha_only:
+            values, solver = solve_alpha(r)
+        elif ctrl.name == "cpid":
+            values, solver = _solve_nlp(r)
+            if values is not None:  # polish the outer gains convexly, keep the better certified answer
+                polished, pinfo = solve_cpid_outer(r, values)
+                solver = {**solver, "method": solver["method"] + ", then " + pinfo["method"], "polish": pinfo}
+                if polished is not None and objective_value(r, gains_at(r, polished)) < objective_value(r, gains_at(r, values)):
+                    values = polished
+        else:
             raise ParameterError(
-                "tune.method = \"convex\" applies to an add-on's alpha alone (tune.free = [\"alpha\"]); "
-                "use method \"nlp\" or \"auto\" for other gains"
+                "tune.method = \"convex\" applies to an add-on's alpha alone (tune.free = [\"alpha\"]) "
+                "and to the cascaded PID's outer gains; use method \"nlp\" or \"auto\" for "
+                f"{ctrl.name} with free gains {r.free}"
             )
-        values, solver = solve_alpha(r)
     else:
         values, solver = _solve_nlp(r)
     return _finish(r, values, solver, t0)

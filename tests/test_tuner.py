@@ -174,3 +174,17 @@ def test_fsft_and_mrac_tune(prob):
         assert res.report.bandwidth_hz == pytest.approx(30.0, rel=1e-3)
         # no worse than the analytic design it starts from (same 200-point band mean)
         assert res.report.impedance_db_mean <= st.report(st.closed_loop(name, prob), prob).impedance_db_mean + 1e-6
+
+
+def test_cpid_convex_polish_keeps_certificate_and_does_not_lose(prob, cpid):
+    res = solve(prob, "cpid", TuneSpec(method="convex"))
+    assert res.status == "optimal" and res.certificate.passive
+    assert res.objective <= cpid.objective + 1e-12
+    assert "sequential SOCP" in res.solver["method"] and "polish" in res.solver
+    # the polish moves only the outer gains
+    assert (res.gains.KPi, res.gains.KIi) == (cpid.gains.KPi, cpid.gains.KIi)
+
+
+def test_convex_method_rejects_what_it_cannot_do(prob):
+    with pytest.raises(st.ParameterError, match=r'tune\.method = "convex" applies to'):
+        solve(prob, "fsft", TuneSpec(method="convex"))
