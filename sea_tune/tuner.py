@@ -578,10 +578,16 @@ def _diagnose(r: Resolved) -> tuple[str, str]:
         key = "bandwidth" if c.name.startswith("bandwidth") else c.name
         groups[key] = max(groups.get(key, 0.0), float(s))
     worst = [k for k, s in sorted(groups.items(), key=lambda kv: -kv[1]) if s > 1e-5]
+    # what the least-violating design actually achieves, in the units of each target
+    try:
+        g = gains_at(r, _values(r, best.x[: len(r.free)]))
+        rep = report(closed_loop(r.controller, r.problem, g), r.problem)
+    except Exception:  # noqa: BLE001 - the words below fall back to the normalised miss
+        rep = None
     parts = []
     for k in worst:
         c = by_name.get(k) or by_name.get("bandwidth_eq") or by_name["bandwidth_low"]
-        parts.append(f"{c.words.split(' (')[0]} (missed by {100 * groups[k]:.3g} % in normalised terms)")
+        parts.append(f"{c.words.split(' (')[0]} ({_achieved(k, rep, groups[k])})")
     at_bounds = []
     for n, x in zip(r.free, best.x[: len(r.free)]):
         lo, hi = r.bounds[n]
@@ -592,5 +598,22 @@ def _diagnose(r: Resolved) -> tuple[str, str]:
     msg = "infeasible: these targets conflict and cannot all be met: " + "; ".join(parts) + "."
     if at_bounds:
         msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
-    msg += " Relax one of them (for example a lower tune.bandwidth_hz or larger tune.noise_asd_max)."
+    msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db "
+            "or tune.tracking_error_max, or free more gains.")
     return "infeasible", msg
+
+
+def _achieved(name: str, rep: ControllerReport | None, slack: float) -> str:
+    """How far the least-violating design is from one target, in words."""
+    if rep is not None:
+        if name == "bandwidth" and math.isfinite(rep.bandwidth_hz):
+            return f"the closest design reaches {rep.bandwidth_hz:.4g} Hz"
+        if name == "resonance_peak":
+            return f"the closest design peaks at {rep.resonance_peak_db:.4g} dB"
+        if name.startswith("noise:"):
+            s = name.split(":", 1)[1]
+            if s in rep.noise_asd_peak:
+                return f"the closest design has {rep.noise_asd_peak[s]['asd']:.4g} N m"
+        if name == "passivity":
+            return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
+    return f"missed by {100 * slack:.3g} % of the bound"
