@@ -265,7 +265,8 @@ def json_safe(x: Any) -> Any:
 def report(cl: ClosedLoop, problem: Problem, certificate: PassivityCertificate | None = None) -> ControllerReport:
     """All metrics of a closed loop, with its exact passivity certificate."""
     cert = certificate or certify_controller(cl.controller, problem.plant, cl.gains)
-    stable = cert.stable and is_hurwitz(cl.polys.h_den)
+    # exact like the certificate (which tested char); H's denominator is Lf * char
+    stable = cert.stable and is_hurwitz(cl.controller.closed_loop(problem.plant, cl.gains, exact=True).h_den)
     rms, asd_peak = {}, {}
     for s, t in cl.T.items():
         sigma = problem.sensors.sigma(s)

@@ -26,8 +26,9 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
 
 
 def _gains_text(g: dict[str, float]) -> str:
-    skip = {"b_hat", "c_hat", "rho", "sigma", "reference_damping"}
-    return " ".join(f"{k}={_fmt(v, '.5g')}" for k, v in g.items() if k not in skip)
+    from .controllers import NON_TUNABLE
+
+    return " ".join(f"{k}={_fmt(v, '.5g')}" for k, v in g.items() if k not in NON_TUNABLE)
 
 
 def format_reports(reports: Sequence[Any]) -> str:
@@ -102,14 +103,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
     from .problem import load_problem
     from .spec import spec_from_problem
-    from .tuner import solve
+    from .tuner import check_writable, solve
 
     if args.out:  # fail before the solve, not after it
-        from pathlib import Path
-
-        folder = Path(args.out).parent
-        if not folder.is_dir():
-            raise SeaTuneError(f"--out: folder {folder} does not exist; create it or choose another path")
+        check_writable(args.out, "--out")
     prob = load_problem(args.problem)
     spec = spec_from_problem(prob)
     if args.method is not None:
@@ -119,12 +116,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if args.bandwidth_hz is not None and not (math.isfinite(args.bandwidth_hz) and args.bandwidth_hz > 0):
         raise SeaTuneError(f"--bandwidth-hz must be a positive number of Hz, got {args.bandwidth_hz!r}")
     res = solve(prob, args.controller, spec, bandwidth_hz=args.bandwidth_hz)
-    if args.out:
-        res.write(args.out)
     if args.json:
         print(res.to_json())
     else:
         print(format_solve(res))
+    if args.out:
+        res.write(args.out)
     return 0 if res.success else 1
 
 

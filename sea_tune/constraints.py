@@ -136,7 +136,8 @@ def _slack(con: Constraint, a: Poly, b: Poly, xp: Mapping[str, Poly], x_lo: floa
         r = float(_peval(a, Q(x_lo))) / float(_peval(b, Q(x_lo)))
         return (r / con.c - 1.0) if con.sense == ">=" else (1.0 - r / con.c), [x_lo]
     if con.passivity_like:
-        # cos(phase Z) = Re Z / |Z|; its extrema are those of (Re Z)^2 / |Z|^2 with the sign of Re Z
+        # Re Z / |Z| = cos(phase Z), taken at the stationary points of Re Z (where a touching
+        # minimum of Re Z sits); an estimate for reporting slack and binding, not for the verdict
         cands = ratio_extrema(a, b)
         vals = []
         for val, x in cands:

@@ -227,6 +227,8 @@ class MRACGains(Gains):
 
 
 _ADDON_KEYS = ("alpha", "filter_hz")
+#: gain fields that are not tuning parameters (MRAC's converged adaptation and its reference model damping)
+NON_TUNABLE = frozenset({"b_hat", "c_hat", "rho", "sigma", "reference_damping"})
 
 
 @dataclass(frozen=True)

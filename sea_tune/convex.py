@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._exact import Q
-from .controllers import ExactPlant, _exact, closed_loop_polys
+from .controllers import closed_loop_polys
 from .analysis import closed_loop
-from .passivity import _q, _sub, nonnegative_on_halfline
-from .poly import eval_jw, psub, re_product_conj
+from .passivity import _q, _sub, alpha_polys, largest_confirmed, nonnegative_on_halfline
+from .poly import eval_jw
 
 if TYPE_CHECKING:
     from .tuner import Resolved
@@ -50,13 +50,6 @@ CVXPY_STATUS: dict[str, str] = {
 TWO_PI = 2.0 * math.pi
 
 
-def _polys_at(r: Resolved, alpha: int) -> Any:
-    ep = ExactPlant(r.problem.plant)
-    g = r.controller.nest({**{k: Q(v) for k, v in r.fixed.items()}, "alpha": Q(alpha)})
-    g = _exact(g)
-    return closed_loop_polys(r.controller.law(ep, g), ep.inertia, ep.damping, ep.stiffness)
-
-
 def _cplx(p: Any, w: np.ndarray) -> np.ndarray:
     re, im = eval_jw([float(c) for c in p], w)
     return np.asarray(re, float) + 1j * np.asarray(im, float)
@@ -69,9 +62,8 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
     from .tuner import check_all, gains_at, initial_grids
 
     variant = "sos" if r.spec.convex_passivity == "sos" else "lp"
-    p0, p1 = _polys_at(r, 0), _polys_at(r, 1)
-    a = _q(re_product_conj(p0.z_num, p0.char))
-    b = _q(psub(a, re_product_conj(p1.z_num, p0.char)))
+    nested = r.controller.nest(r.fixed | {"alpha": 0.0})
+    a, b, p0, p1 = alpha_polys(r.controller, r.problem.plant, nested["inner"], nested["filter_hz"])
     lo, hi = r.bounds["alpha"]
     grids = initial_grids(r)
     info: dict[str, Any] = {"method": f"convex (cvxpy + Clarabel, passivity as {variant.upper()})", "rounds": []}
@@ -144,8 +136,13 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             if not c.ok and c.violations and c.name in grids:
                 grids[c.name] = np.unique(np.concatenate([grids[c.name], c.violations]))
                 added += len(c.violations)
+        bad = [c.name for c in checks if not c.ok]
+        const_bad = [n for n in bad if n in info["constant"]]
+        if const_bad:
+            words = "; ".join(k.words for k in r.constraints if k.name in const_bad)
+            info.update(status="infeasible", message=f"infeasible: {words} does not depend on alpha and is not met; free more gains or relax it.")
+            return None, info
         if added == 0:
-            bad = [c.name for c in checks if not c.ok]
             info.update(status="not_certified", message=f"the convex answer alpha = {val:.6g} fails {bad} and no grid point can be added.")
             return None, info
     info.update(status="not_certified", message=f"no certified alpha after {r.spec.max_cuts} grid refinements.")
@@ -155,16 +152,9 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
 def _back_off(alpha: float, a: list[Any], b: list[Any], lo: float) -> float:
     """Largest float <= alpha with ``a - alpha b >= 0`` on the half-line (exact); solver tolerance may overshoot."""
     ok = lambda al: nonnegative_on_halfline(_sub(a, [Q(al) * c for c in b]))[0]  # noqa: E731
-    if ok(alpha):
-        return alpha
-    good = lo
-    if not ok(good):
-        return alpha  # nothing passive in the box; the exact check reports it
-    bad = alpha
-    while bad - good > 1e-13 * max(1.0, bad):
-        mid = 0.5 * (good + bad)
-        good, bad = (mid, bad) if ok(mid) else (good, mid)
-    return good
+    if ok(alpha) or not ok(lo):
+        return alpha  # already confirmed, or nothing passive in the box (the exact check reports it)
+    return largest_confirmed(ok, lo, alpha)
 
 
 def _sos_constraints(a: list[Any], b: list[Any], alpha: Any) -> list[Any]:

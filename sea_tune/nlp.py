@@ -274,9 +274,6 @@ class TunerNLP:
         self._slots[name] = (off, used + len(hz), size)
         return True
 
-    def f_value(self, x: np.ndarray) -> float:
-        return float(self.f_fun(x, self.p))
-
     def _is_constant(self, expr: Any, y: Any, bounds: Mapping[str, tuple[float, float]], params: list[Any], p0: list[float]) -> bool:
         """True if ``expr`` does not vary over the box of the free gains.
 
@@ -317,12 +314,3 @@ class TunerNLP:
             iterations=int(st.get("iter_count", 0)),
             lam_g=np.asarray(out["lam_g"], float).ravel(),
         )
-
-    def group_violation(self, x: np.ndarray) -> dict[str, float]:
-        """Largest normalised violation of each constraint group at ``x``."""
-        g = np.asarray(self.g_fun(x, self.p), float).ravel()
-        out: dict[str, float] = {}
-        for name, gi, lo, hi in zip(self.group_names, g, self.lbg, self.ubg):
-            viol = max(lo - gi if np.isfinite(lo) else 0.0, gi - hi if np.isfinite(hi) else 0.0, 0.0)
-            out[name] = max(out.get(name, 0.0), viol)
-        return out

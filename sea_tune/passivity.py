@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 from .controllers import (
@@ -40,7 +41,7 @@ from .controllers import (
     gains_mapping,
 )
 from ._exact import Q, is_exact
-from .errors import UnattainableTargetError
+from .errors import ParameterError, UnattainableTargetError
 from .plant import Plant
 from .poly import abs2, psub, ratio_extrema, re_product_conj
 
@@ -107,17 +108,10 @@ def _sign_changes(vals: Sequence[Any]) -> int:
     return sum(1 for x, y in zip(s, s[1:]) if (x > 0) != (y > 0))
 
 
-def _sturm_count(p: QPoly, lo: Any, hi: Any | None) -> int:
-    """Distinct real roots of ``p`` in ``(lo, hi)``; ``hi=None`` means infinity.
+def _sturm(p: QPoly, lo: Any, hi: Any | None) -> tuple[int, bool]:
+    """Distinct real roots of ``p`` in ``(lo, hi)`` (``hi=None``: infinity), and whether ``p`` is square-free.
 
     Requires ``p(lo) != 0`` and ``p(hi) != 0``.
-    """
-    return _sturm(p, lo, hi)[0]
-
-
-def _sturm(p: QPoly, lo: Any, hi: Any | None) -> tuple[int, bool]:
-    """Sturm count in ``(lo, hi)`` and whether ``p`` is square-free.
-
     The remainder chain ends at ``gcd(p, p')``: a constant means every root is simple.
     """
     if len(p) <= 1:
@@ -223,6 +217,8 @@ def nonnegative_on_interval(
         return True, True
     qlo = lo if is_exact(lo) else Q(float(lo))
     qhi = None if hi is None or hi == math.inf else (hi if is_exact(hi) else Q(float(hi)))
+    if qhi is not None and not qlo <= qhi:
+        raise ValueError(f"interval [{float(qlo)}, {float(qhi)}] has lo > hi")
     p, _ = _deflate(p, qlo)  # (x - lo)^m > 0 inside the interval
     flip = False
     if qhi is not None:
@@ -237,10 +233,12 @@ def nonnegative_on_interval(
     if squarefree:  # a simple root inside: r changes sign there
         return False, False
     for x in probes:
+        if not (0.0 < x < math.inf):
+            continue
         qx = Q(float(x))
         if qlo < qx and (qhi is None or qx < qhi) and sign * _peval(p, qx) < 0:
             return False, False
-    nonneg = _sturm_count(_odd_multiplicity_part(p), qlo, qhi) == 0
+    nonneg = _sturm(_odd_multiplicity_part(p), qlo, qhi)[0] == 0
     return nonneg, nonneg
 
 
@@ -300,11 +298,22 @@ def certify(num: Sequence[float | Any], den: Sequence[float | Any], *, margin: b
         Also locate ``min Re Z`` (floating point, about half the cost); with
         False only the exact verdict is computed and the margin fields are NaN.
     """
+    for name, poly in (("numerator", num), ("denominator", den)):
+        if any(not is_exact(c) and not math.isfinite(float(c)) for c in poly):
+            raise ParameterError(f"certify: the {name} has a non-finite coefficient; check the model parameters")
     nq, dq = _q(num), _q(den)
+    if _is_zero(dq):
+        raise ParameterError("certify: the denominator is the zero polynomial")
     stable = is_hurwitz(dq)
     r = re_product_conj(nq, dq)
     if margin:
-        min_re, w_min = _min_ratio([float(c) for c in r], abs2([float(c) for c in dq]))
+        try:  # floats are much faster; exact rationals serve coefficients beyond the float range
+            rf, d2 = [float(c) for c in r], abs2([float(c) for c in dq])
+            if not all(math.isfinite(c) for c in rf + d2):
+                raise OverflowError
+        except OverflowError:
+            rf, d2 = r, abs2(dq)
+        min_re, w_min = _min_ratio(rf, d2)
     else:
         min_re, w_min = math.nan, math.nan
     nonneg, touches = nonnegative_on_halfline(r, (w_min * w_min,) if margin else ())
@@ -381,23 +390,13 @@ def alpha_max(addon: Addon, plant: Plant, inner: Gains, filter_hz: float) -> flo
         If the inner loop is unstable or not passive, so no alpha >= 0 works.
     """
 
-    ep = ExactPlant(plant)
-
-    def polys(alpha: int) -> ClosedLoopPolys:
-        g = {"inner": _exact(gains_mapping(inner)), "alpha": Q(alpha), "filter_hz": Q(filter_hz)}
-        return closed_loop_polys(addon.law(ep, g), ep.inertia, ep.damping, ep.stiffness)
-
-    p0, p1 = polys(0), polys(1)
+    a, b, p0, _ = alpha_polys(addon, plant, gains_mapping(inner), filter_hz)
     cert0 = certify(p0.z_num, p0.char)
     if not cert0.passive:
         raise UnattainableTargetError(
             f"{addon.inner.name} is not passive on its own ({cert0.reason}); "
             f"no alpha >= 0 makes {addon.name} passive: retune the inner controller"
         )
-    if _q(p0.char) != _q(p1.char):  # exact: DOB and AF leave the characteristic polynomial alone
-        raise AssertionError("internal: add-on closed-loop denominator depends on alpha")  # pragma: no cover
-    a = _q(re_product_conj(p0.z_num, p0.char))
-    b = _q(psub(a, re_product_conj(p1.z_num, p0.char)))
     return _sup_alpha(a, b)
 
 
@@ -417,33 +416,68 @@ def _alpha_from_ab(a: QPoly, b: QPoly) -> float:
     return float(min(vals)) if vals else math.inf
 
 
+def largest_confirmed(ok: Any, lo: float, hi: float) -> float:
+    """Largest float in ``[lo, hi]`` for which ``ok`` holds, given ``ok(lo)`` and not ``ok(hi)``.
+
+    Bisection to 1e-13 relative (1e-300 absolute near 0), so it always ends.
+    """
+    while hi - lo > max(1e-13 * hi, 1e-300):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:  # adjacent floats
+            break
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
 def _sup_alpha(a: QPoly, b: QPoly) -> float:
     """Largest float alpha with ``a - alpha b >= 0`` on ``[0, inf)``, confirmed exactly.
 
     The stationary-point estimate is usually right to the last bits; it is
     accepted only if the exact test passes at it and fails just above it.
-    Otherwise (ill-conditioned polynomials) exact bisection decides.
+    Otherwise (ill-conditioned polynomials, or an estimate of 0) exact
+    bisection decides. Past 1e6 the search stops at the largest value it
+    confirmed.
     """
 
     def ok(alpha: float) -> bool:
         return nonnegative_on_halfline(_sub(a, [Q(alpha) * c for c in b]))[0]
 
     guess = _alpha_from_ab(a, b)
+    if guess == math.inf and nonnegative_on_halfline([-c for c in b])[0]:
+        return math.inf  # b <= 0 on the half-line (exact): alpha only adds passivity
     lo = 0.0
-    if math.isfinite(guess):
+    if math.isfinite(guess) and guess > 0.0:
         for k in range(8):  # rounding can land just past the supremum
-            trial = guess * (1.0 - (8.0**k) * 2.2e-16)
+            trial = guess * (1.0 - (8.0**k) * 2.2e-16) if k else guess
             if ok(trial):
                 lo = trial
                 break
-        if lo > 0.0 and not ok(lo * (1.0 + 1e-12) + 1e-300):
-            return lo
+        above = lo * (1.0 + 1e-12)
+        if lo > 0.0 and not ok(above):
+            return largest_confirmed(ok, lo, above)
     hi = max(2.0 * lo, 1e-3)
     while ok(hi):  # find a failing upper bound
         lo, hi = hi, 2.0 * hi
         if hi > 1e6:
-            return math.inf
-    while hi - lo > 1e-13 * hi:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+            return lo
+    return largest_confirmed(ok, lo, hi)
+
+
+def alpha_polys(addon: Addon, plant: Plant, inner: Mapping[str, Any], filter_hz: float) -> tuple[QPoly, QPoly, ClosedLoopPolys, ClosedLoopPolys]:
+    """``Re[N D*] = a(x) - alpha b(x)`` of an add-on, exactly, and its closed loops at alpha = 0 and 1.
+
+    DOB and AF leave the characteristic polynomial alone and make Z's
+    numerator affine in alpha; both facts are checked exactly.
+    """
+    ep = ExactPlant(plant)
+
+    def polys(alpha: int) -> ClosedLoopPolys:
+        g = {"inner": _exact(inner), "alpha": Q(alpha), "filter_hz": Q(filter_hz)}
+        return closed_loop_polys(addon.law(ep, g), ep.inertia, ep.damping, ep.stiffness)
+
+    p0, p1 = polys(0), polys(1)
+    if _q(p0.char) != _q(p1.char):
+        raise AssertionError("internal: add-on closed-loop denominator depends on alpha")  # pragma: no cover
+    a = _q(re_product_conj(p0.z_num, p0.char))
+    b = _q(psub(a, re_product_conj(p1.z_num, p0.char)))
+    return a, b, p0, p1

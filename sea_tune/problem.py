@@ -7,7 +7,6 @@ inside the package so that it works from any directory after ``pip install``.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -244,7 +243,3 @@ def default_problem() -> Problem:
     """The paper's Symbitron SEA, Table 2, with a 30 Hz target."""
     return load_problem(None)
 
-
-def omega(hz: float) -> float:
-    """Hz to rad/s."""
-    return 2.0 * math.pi * hz

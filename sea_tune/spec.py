@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from . import _validate as v
-from .controllers import Addon, Controller, CPIDGains, Gains, get_controller
+from .controllers import NON_TUNABLE, Addon, AddonGains, Controller, CPIDGains, Gains, get_controller
 from .errors import ParameterError, ProblemFileError, UnattainableTargetError
 from .plant import SENSORS
 from .problem import Problem
@@ -45,6 +45,8 @@ class TuneSpec:
     bandwidth_hz : float or (float, float), optional
         -3 dB torque bandwidth, Hz: a number is an equality (within
         ``bandwidth_rtol``), a pair a band. Default: the problem's target.
+        It moves the target only: the reference design, and so the default
+        budgets and bounds, stay those of the problem's own target.
     bandwidth_rtol : float
         Relative tolerance of an equality bandwidth.
     resonance_peak_db : float, optional
@@ -59,8 +61,8 @@ class TuneSpec:
     margin_band_hz : (float, float)
         Band of the passivity margin, Hz.
     noise_asd_max : dict, optional
-        ``{sensor: max noise ASD in N m}`` over all frequencies. Default: the
-        reference's ASD peak for each sensor the controller uses.
+        ``{sensor: max noise ASD in N m}`` over all frequencies. A sensor not
+        named keeps its default, the reference's ASD peak.
     noise_weight : float
         Weight of the noise penalty (mean ASD^2 relative to the reference's)
         in the objective.
@@ -112,6 +114,8 @@ class TuneSpec:
         if self.free is not None:
             if isinstance(self.free, str) or not all(isinstance(n, str) for n in self.free):
                 raise ParameterError(f"tune.free must be a list of gain names, got {self.free!r}")
+            if not self.free:
+                raise ParameterError("tune.free is empty: there is nothing to tune; name at least one gain or omit tune.free")
             object.__setattr__(self, "free", tuple(self.free))
         if not isinstance(self.bounds, Mapping):
             raise ParameterError(f"tune.bounds must be a table of [low, high] pairs, got {self.bounds!r}")
@@ -154,8 +158,8 @@ class TuneSpec:
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < lo:
                 raise ParameterError(f"tune.{name} must be an integer >= {lo}, got {val!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ParameterError(f"tune.seed must be an integer, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError(f"tune.seed must be a non-negative integer, got {self.seed!r}")
         if self.convex_passivity not in ("sos", "lp"):
             raise ParameterError(f'tune.convex_passivity must be "sos" or "lp", got {self.convex_passivity!r}')
         if self.method not in METHODS:
@@ -237,14 +241,25 @@ def reference_design(controller: Controller, problem: Problem) -> tuple[Gains, s
     while isinstance(base, Addon):
         base = base.inner
     if base.name == "cpid" and problem.cpid is None:
-        cp = vallery_gains(problem)
-        problem = replace(problem, cpid=cp)
-        return controller.tune(problem), "Vallery-style starting gains (the problem has no [cpid] gains)"
-    if base.name == "cpid":
+        problem = replace(problem, cpid=vallery_gains(problem))
+        src = "Vallery-style starting gains (the problem has no [cpid] gains)"
+    elif base.name == "cpid":
         src = "the problem's [cpid] reference gains"
     else:
         src = "the paper's analytic tuning"
-    return controller.tune(problem), src
+    try:
+        return controller.tune(problem), src
+    except UnattainableTargetError:
+        if not isinstance(controller, Addon):
+            raise
+        # the inner loop is not passive, so no passive alpha exists: start from alpha = 0
+        inner, _ = reference_design(controller.inner, problem)
+        spec = controller.spec(problem)
+        alpha = 0.0 if spec.alpha is None else spec.alpha
+        return (
+            AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz),
+            f"{src}, with alpha = {alpha:g} (the inner {controller.inner.name} is not passive, so no passive alpha exists)",
+        )
 
 
 def peak_from_damping(zeta: float) -> float:
@@ -254,22 +269,25 @@ def peak_from_damping(zeta: float) -> float:
     return -20 * math.log10(2 * zeta * math.sqrt(1 - zeta * zeta))
 
 
+#: add-on gains: searched in [1e-4, 1] whatever the reference (which may be 0)
+ALPHA_KEYS = ("alpha", "inner_alpha")
+
+
 def default_bounds(name: str, value: float) -> tuple[float, float]:
     """Default search box of one gain around its reference value."""
-    if name in ("alpha", "inner_alpha"):
+    if name in ALPHA_KEYS:
         return (1e-4, 1.0)
     return (value / 100.0, value * 100.0)
 
 
 def check_free(controller: Controller, free: Sequence[str], flat_ref: Mapping[str, float]) -> None:
     """Reject unknown or non-positive free gains with a message naming the fix."""
-    skip = {"b_hat", "c_hat", "rho", "sigma", "reference_damping"}
-    valid = [k for k in flat_ref if k not in skip]
+    valid = [k for k in flat_ref if k not in NON_TUNABLE]
     unknown = [n for n in free if n not in valid]
     if unknown:
         raise ParameterError(f"tune.free: unknown gain(s) {unknown} for {controller.name}; tunable gains are {valid}")
     for n in free:
-        if not flat_ref[n] > 0:
+        if not flat_ref[n] > 0 and n not in ALPHA_KEYS:
             raise ParameterError(
                 f"tune.free: {n} = {flat_ref[n]:g} in the reference design is not positive and gains are "
                 f"optimised in log-space; fix it in the problem or remove {n} from tune.free"

@@ -31,7 +31,8 @@ from .controllers import Addon, Controller, Gains, get_controller
 from .errors import ParameterError
 from .passivity import PassivityCertificate, certify_controller, is_hurwitz
 from .problem import Problem, load_problem
-from .spec import TuneSpec, check_free, default_bounds, peak_from_damping, reference_design, spec_from_problem
+from . import _validate as _v
+from .spec import ALPHA_KEYS, TuneSpec, check_free, default_bounds, peak_from_damping, reference_design, spec_from_problem
 
 #: The one status vocabulary of every tuning result.
 STATUSES = ("optimal", "infeasible", "iteration_limit", "solver_error", "not_certified")
@@ -51,8 +52,9 @@ class TuneResult:
     Attributes
     ----------
     status : str
-        One of :data:`STATUSES`; ``"optimal"`` only when every constraint was
-        verified exactly and the impedance is certified passive.
+        One of :data:`STATUSES`; ``"optimal"`` only when every constraint of
+        the spec (passivity included, unless the spec waives it) was verified
+        exactly.
     controller : str
     gains : Gains or None
         The tuned gains (for a failure: the best point found, if any).
@@ -149,12 +151,23 @@ class TuneResult:
         write_atomic(path, self.to_json() + "\n")
 
 
+def check_writable(path: str | Path, field: str = "path") -> None:
+    """Raise a clear error unless ``path`` names a file that can be written in an existing folder."""
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ParameterError(f"{field}: {p} is a folder; give a file name such as {p / 'result.json'}")
+    if not folder.is_dir():
+        raise ParameterError(f"{field}: folder {folder} does not exist; create it or choose another path")
+    if not os.access(folder, os.W_OK):
+        raise ParameterError(f"{field}: folder {folder} is not writable; choose another path")
+
+
 def write_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` so that readers see the old file or the whole new one."""
+    check_writable(path)
     p = Path(path)
     directory = p.parent if str(p.parent) else Path(".")
-    if not directory.is_dir():
-        raise ParameterError(f"--out: folder {directory} does not exist; create it or choose another path")
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -221,8 +234,13 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     flat_ref = ref_gains.as_dict()
     if spec.free is not None:
         free = list(spec.free)
-    else:  # by default, gains at 0 in the reference (a PI instead of a PID) stay there: log-space needs > 0
-        free = [n for n in controller.tunable if flat_ref[n] > 0]
+    else:  # by default, gains <= 0 in the reference (a PI instead of a PID) stay there: log-space needs > 0
+        free = [n for n in controller.tunable if flat_ref[n] > 0 or n in ALPHA_KEYS]
+        held = [n for n in controller.tunable if n not in free]
+        if held:
+            ref_src += f"; {', '.join(held)} held at {', '.join(f'{flat_ref[n]:g}' for n in held)} (not positive, so not tuned)"
+        if not free:
+            raise ParameterError(f"{controller.name}: no tunable gain is positive in the reference design; name tune.free explicitly")
     check_free(controller, free, flat_ref)
     unknown_b = sorted(set(spec.bounds) - set(free))
     if unknown_b:
@@ -260,7 +278,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     for s in controller.sensors:
         sigma = problem.sensors.sigma(s)
         pk, _ = peak_gain(ref_cl.T[s])
-        if s not in budgets and spec.noise_asd_max is None:
+        if s not in budgets and pk > 0:  # a sensor the reference does not feed back sets no budget
             budgets[s] = pk * sigma * (1 + REF_RTOL)
         if s in budgets:
             b = budgets[s]
@@ -395,11 +413,19 @@ def solve(
         sp = replace(sp, bandwidth_hz=bandwidth_hz)
     r = resolve(prob, ctrl, sp)
     if warm_start is not None:
-        ws = warm_start.gains.as_dict() if isinstance(warm_start, TuneResult) and warm_start.gains else dict(warm_start)  # type: ignore[arg-type]
+        if isinstance(warm_start, TuneResult):
+            if warm_start.gains is None:
+                raise ParameterError(f"warm_start: the result ({warm_start.status}) has no gains to start from")
+            ws = warm_start.gains.as_dict()
+        elif isinstance(warm_start, Mapping):
+            ws = dict(warm_start)
+        else:
+            raise ParameterError(f"warm_start must be a TuneResult or a dict of gains, got {type(warm_start).__name__}")
         for n in r.free:
             if n in ws:
+                x = _v.positive(f"warm_start.{n}", ws[n], "gains are optimised in log-space")
                 lo, hi = r.bounds[n]
-                r.start[n] = min(max(float(ws[n]), lo), hi)
+                r.start[n] = min(max(x, lo), hi)
     alpha_only = isinstance(ctrl, Addon) and r.free == ["alpha"]
     if sp.method == "convex" or (sp.method == "auto" and alpha_only):
         from .convex import solve_alpha, solve_cpid_outer

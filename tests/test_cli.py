@@ -130,3 +130,15 @@ def test_solve_user_errors_exit_2(tmp_path, args, needle):
     r = run(*args, cwd=tmp_path)
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert needle in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("solve", "--controller", "pd", "--seed", "-1"), "tune.seed must be a non-negative integer"),
+        (("solve", "--controller", "pd", "--out", "."), "is a folder"),
+    ],
+)
+def test_solve_more_user_errors(tmp_path, args, needle):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr

@@ -172,3 +172,35 @@ def test_nonnegative_on_interval(r, lo, hi, expected):
     from sea_tune.passivity import nonnegative_on_interval
 
     assert nonnegative_on_interval(r, lo, hi) == expected
+
+
+def test_alpha_search_terminates_when_the_supremum_is_zero():
+    from sea_tune._exact import Q
+    from sea_tune.passivity import _sup_alpha
+
+    # r(alpha) = x - alpha: any alpha > 0 makes it negative near x = 0
+    assert _sup_alpha([Q(0), Q(1)], [Q(1)]) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("num", "den", "match"),
+    [([1.0], [0.0], "zero polynomial"), ([float("nan")], [1.0, 1.0], "non-finite"), ([1.0], [1.0, float("inf")], "non-finite")],
+)
+def test_certify_rejects_degenerate_input(num, den, match):
+    from sea_tune import SeaTuneError
+
+    with pytest.raises(SeaTuneError, match=match):
+        certify(num, den)
+
+
+def test_certify_handles_extreme_coefficients_and_minimum_at_infinity():
+    assert certify([1e200, 1e200], [1e-200, 1e200, 1e200]).passive
+    c = certify([2, 0, 5, 0, 4, 0, 1], [1])  # Re Z = 2 - 5 w^2 + 4 w^4 - w^6 -> -inf
+    assert not c.passive and c.min_re_z == -math.inf
+
+
+def test_interval_order_checked():
+    from sea_tune.passivity import nonnegative_on_interval
+
+    with pytest.raises(ValueError, match="lo > hi"):
+        nonnegative_on_interval([-1, 1], 3, 2)

@@ -188,3 +188,40 @@ def test_cpid_convex_polish_keeps_certificate_and_does_not_lose(prob, cpid):
 def test_convex_method_rejects_what_it_cannot_do(prob):
     with pytest.raises(st.ParameterError, match=r'tune\.method = "convex" applies to'):
         solve(prob, "fsft", TuneSpec(method="convex"))
+
+
+def test_addon_around_a_non_passive_inner_is_a_status_not_an_exception():
+    p = st.load_problem(ROOT / "problems" / "vallery_counterexample.toml")
+    res = solve(p, "cpid-dob")
+    assert res.status == "infeasible" and "not passive" in res.message
+    res = solve(p, "cpid-af", TuneSpec(passive=False))
+    assert res.status in STATUSES
+
+
+@pytest.mark.parametrize(
+    ("warm", "match"),
+    [
+        ({"KP": "abc"}, r"warm_start\.KP must be a number"),
+        ({"KP": float("nan")}, r"warm_start\.KP must be finite"),
+        ({"KP": -1.0}, r"warm_start\.KP must be positive"),
+        ([1, 2], r"warm_start must be a TuneResult or a dict"),
+    ],
+)
+def test_bad_warm_starts(prob, warm, match):
+    with pytest.raises(st.SeaTuneError, match=match):
+        solve(prob, "pd", warm_start=warm)
+
+
+def test_warm_start_from_a_failed_result_is_a_clear_error(prob):
+    failed = solve(prob, "fsft", bandwidth_hz=300.0)
+    with pytest.raises(st.ParameterError, match="has no gains to start from"):
+        solve(prob, "fsft", warm_start=failed)
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [(dict(seed=-1), r"tune\.seed must be a non-negative integer"), (dict(free=()), r"tune\.free is empty")],
+)
+def test_more_bad_specs(spec, match):
+    with pytest.raises(st.ParameterError, match=match):
+        TuneSpec(**spec)
