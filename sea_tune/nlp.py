@@ -292,7 +292,8 @@ class TunerNLP:
         ref = vals[0]
         if not np.all(np.isfinite(ref)):
             return False
-        return all(np.allclose(v, ref, rtol=1e-9, atol=1e-12) for v in vals[1:])
+        # values that cancel in exact algebra still differ in the last bits after rounding
+        return all(np.allclose(v, ref, rtol=1e-7, atol=1e-10) for v in vals[1:])
 
     def solve(self, x0: np.ndarray, lam_g0: np.ndarray | None = None) -> NLPSolution:
         """Solve from ``x0`` (log gains, and slacks for the elastic problem)."""

@@ -46,7 +46,9 @@ class TuneSpec:
         -3 dB torque bandwidth, Hz: a number is an equality (within
         ``bandwidth_rtol``), a pair a band. Default: the problem's target.
         It moves the target only: the reference design, and so the default
-        budgets and bounds, stay those of the problem's own target.
+        budgets and bounds, stay those of the problem's own target. When only
+        an add-on's alpha or filter is free, H cannot move, and the default
+        is the inner loop's own bandwidth.
     bandwidth_rtol : float
         Relative tolerance of an equality bandwidth.
     resonance_peak_db : float, optional

@@ -250,6 +250,11 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     fixed = {k: x for k, x in flat_ref.items() if k not in free}
 
     bw = spec.bandwidth_hz if spec.bandwidth_hz is not None else problem.target.bandwidth_hz
+    if spec.bandwidth_hz is None and isinstance(controller, Addon) and set(free) <= set(ALPHA_KEYS) | {"filter_hz", "inner_filter_hz"}:
+        # only the add-on moves, and it leaves H alone: the target is the inner loop's own bandwidth
+        from .analysis import bandwidth as _bw
+
+        bw = _bw(ref_cl.H) / TWO_PI
     cons: list[Constraint] = []
     if isinstance(bw, tuple):
         lo_bw, hi_bw = bw

@@ -59,3 +59,15 @@ def test_tf_export_matches():
     sys = h.tf()
     w = np.logspace(-1, 2, 30)
     np.testing.assert_allclose(sys(1j * w), h(w), rtol=1e-12)
+
+
+def test_closed_loop_exports_every_transfer_function():
+    import sea_tune as st
+
+    prob = st.default_problem()
+    cl = st.closed_loop("fsfm", prob)
+    w = np.logspace(-1, 3, 25)
+    for which, ours in (("H", cl.H), ("Z", cl.Z), ("T_torque", cl.T["torque"]), ("T_motor_velocity", cl.T["motor_velocity"])):
+        np.testing.assert_allclose(cl.tf(which)(1j * w), ours(w), rtol=1e-10)
+    with pytest.raises(st.ParameterError, match=r"unknown transfer function 'T_output_acceleration'; valid are \['H', 'Z', 'T_torque', 'T_motor_velocity'\]"):
+        cl.tf("T_output_acceleration")

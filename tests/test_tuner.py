@@ -225,3 +225,11 @@ def test_warm_start_from_a_failed_result_is_a_clear_error(prob):
 def test_more_bad_specs(spec, match):
     with pytest.raises(st.ParameterError, match=match):
         TuneSpec(**spec)
+
+
+@pytest.mark.parametrize("name", ["cpid-dob", "cpid-af", "mrac-dob", "fsfm-af"])
+def test_alpha_of_any_inner_controller_matches_exact_alpha_max(prob, name):
+    res = solve(prob, name)
+    assert res.status == "optimal", res.message
+    exact = st.get_controller(name).tune(prob).alpha
+    assert res.gains.alpha == pytest.approx(exact, abs=1e-3)
