@@ -97,7 +97,8 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             d2 = np.abs(_cplx(p0.char, w)) ** 2
             av = np.array([float(sum(float(c) * xi**k for k, c in enumerate(a))) for xi in x]) - margin.c * d2
             bv = np.array([float(sum(float(c) * xi**k for k, c in enumerate(b))) for xi in x])
-            cons.append((av - alpha * bv) / d2 >= 0)
+            # 10 ppm of the margin covers the curvature between grid points, so the exact check passes
+            cons.append((av - alpha * bv) / d2 >= 1e-5 * margin.c)
         for con in r.constraints:
             if not con.name.startswith("noise:"):
                 continue

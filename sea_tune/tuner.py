@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import ControllerReport, closed_loop, json_safe, report
+from .analysis import ControllerReport, bandwidth, closed_loop, json_safe, peak_gain, report, resonance_peak_db
 from .constraints import Check, Constraint, verify, x_polys
 from .controllers import Addon, Controller, Gains, get_controller
 from .errors import ParameterError
@@ -252,9 +252,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     bw = spec.bandwidth_hz if spec.bandwidth_hz is not None else problem.target.bandwidth_hz
     if spec.bandwidth_hz is None and isinstance(controller, Addon) and set(free) <= set(ALPHA_KEYS) | {"filter_hz", "inner_filter_hz"}:
         # only the add-on moves, and it leaves H alone: the target is the inner loop's own bandwidth
-        from .analysis import bandwidth as _bw
-
-        bw = _bw(ref_cl.H) / TWO_PI
+        bw = bandwidth(ref_cl.H) / TWO_PI
     cons: list[Constraint] = []
     if isinstance(bw, tuple):
         lo_bw, hi_bw = bw
@@ -267,8 +265,6 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
         cons.append(Constraint("bandwidth_eq", bw_words, "h2n", "h2d", 0.5, ">=", bw, bw))
     cons.append(Constraint("bandwidth_low", bw_words + " (|H| >= |H(0)|/sqrt 2 below it)", "h2n", "h2d", 0.5, ">=", 0.0, lo_bw))
     cons.append(Constraint("bandwidth_high", bw_words + " (|H| < |H(0)|/sqrt 2 above it)", "h2n", "h2d", 0.5, "<=", hi_bw, hi_bw))
-
-    from .analysis import peak_gain, resonance_peak_db
 
     if spec.damping_ratio is not None:
         peak_db = peak_from_damping(spec.damping_ratio)

@@ -233,3 +233,14 @@ def test_alpha_of_any_inner_controller_matches_exact_alpha_max(prob, name):
     assert res.status == "optimal", res.message
     exact = st.get_controller(name).tune(prob).alpha
     assert res.gains.alpha == pytest.approx(exact, abs=1e-3)
+
+
+@pytest.mark.parametrize(("name", "method"), [("cpid", "nlp"), ("pd-dob", "convex"), ("pd-dob", "nlp")])
+def test_passivity_margin_is_met_on_its_band(prob, name, method):
+    m = 0.02
+    res = solve(prob, name, TuneSpec(passivity_margin=m, method=method))
+    assert res.status == "optimal", res.message
+    cl = st.closed_loop(name, prob, res.gains)
+    f = np.logspace(-1, 1, 4001)  # the default margin band, 0.1-10 Hz
+    assert np.min(cl.Z(2 * np.pi * f).real) >= m * (1 - 1e-9)
+    assert "passivity_margin" in res.binding
