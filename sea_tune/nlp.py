@@ -26,7 +26,7 @@ import numpy as np
 from .constraints import Constraint, x_polys
 from .controllers import Controller, closed_loop_polys
 from .plant import Plant
-from .poly import peval
+from .poly import peval, routh_column
 
 #: IPOPT's return_status -> sea_tune status (see sea_tune.tuner.STATUSES)
 IPOPT_STATUS: dict[str, str] = {
@@ -68,21 +68,6 @@ class NLPSolution:
     f: float
     iterations: int
     lam_g: np.ndarray | None = None
-
-
-def routh_column(p: Sequence[Any]) -> list[Any]:
-    """First column of the Routh array of a polynomial (ascending; symbols allowed).
-
-    For a monic polynomial the polynomial is Hurwitz iff every entry is > 0.
-    """
-    desc = list(p)[::-1]
-    r0, r1 = desc[0::2], desc[1::2]
-    col = [r0[0]]
-    while r1:
-        col.append(r1[0])
-        nxt = [r0[i + 1] - r0[0] * (r1[i + 1] if i + 1 < len(r1) else 0) / r1[0] for i in range(len(r0) - 1)]
-        r0, r1 = r1, nxt
-    return col
 
 
 def _limit_at_zero(a: Sequence[Any], b: Sequence[Any]) -> Any | None:

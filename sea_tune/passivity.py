@@ -43,7 +43,7 @@ from .controllers import (
 from ._exact import Q, is_exact
 from .errors import ParameterError, UnattainableTargetError
 from .plant import Plant
-from .poly import abs2, psub, ratio_extrema, re_product_conj
+from .poly import abs2, psub, ratio_extrema, re_product_conj, routh_column
 
 QPoly = list[Any]  # ascending, exact
 
@@ -183,14 +183,10 @@ def is_hurwitz(den: Sequence[float | Any]) -> bool:
         a = [-c for c in a]
     if any(c <= 0 for c in a):  # necessary condition, and exact zero means a root on or right of the axis
         return False
-    desc = a[::-1]
-    r0, r1 = desc[0::2], desc[1::2]
-    while r1:
-        if r1[0] <= 0:
-            return False
-        nxt = [r0[i + 1] - r0[0] * (r1[i + 1] if i + 1 < len(r1) else 0) / r1[0] for i in range(len(r0) - 1)]
-        r0, r1 = r1, nxt
-    return True
+    try:
+        return all(c > 0 for c in routh_column(a))
+    except ZeroDivisionError:  # a zero pivot: a root on the imaginary axis, or a symmetric pair
+        return False
 
 
 def nonnegative_on_interval(

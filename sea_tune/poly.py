@@ -218,3 +218,18 @@ def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float
         if dv != 0.0:
             out.append((gain * peval(ns, ys) / dv, ys * x0))
     return [c for c in out if not math.isnan(c[0])]
+
+
+def routh_column(p: Sequence[Any]) -> list[Any]:
+    """First column of the Routh array of a polynomial (ascending; symbols allowed).
+
+    For a monic polynomial the polynomial is Hurwitz iff every entry is > 0.
+    """
+    desc = list(p)[::-1]
+    r0, r1 = desc[0::2], desc[1::2]
+    col = [r0[0]]
+    while r1:
+        col.append(r1[0])
+        nxt = [r0[i + 1] - r0[0] * (r1[i + 1] if i + 1 < len(r1) else 0) / r1[0] for i in range(len(r0) - 1)]
+        r0, r1 = r1, nxt
+    return col

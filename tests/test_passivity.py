@@ -204,3 +204,16 @@ def test_interval_order_checked():
 
     with pytest.raises(ValueError, match="lo > hi"):
         nonnegative_on_interval([-1, 1], 3, 2)
+
+
+@settings(derandomize=True, max_examples=300, deadline=None)
+@given(roots=hs.lists(hs.tuples(hs.floats(-5.0, 5.0), hs.floats(0.0, 5.0)), min_size=1, max_size=4))
+def test_hurwitz_agrees_with_the_roots(roots):
+    """Polynomials built from known roots; skip those with a root within 1e-6 of the axis."""
+    if any(abs(re) < 1e-6 for re, _ in roots):
+        return
+    poly = np.array([1.0])
+    for re, im in roots:
+        factor = [re * re + im * im, -2 * re, 1.0] if im > 0 else [-re, 1.0]
+        poly = np.convolve(poly, factor)
+    assert is_hurwitz(list(poly)) == all(re < 0 for re, _ in roots)
