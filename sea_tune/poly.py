@@ -12,6 +12,7 @@ in :func:`jw_split`, because CasADi has no complex numbers.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import zip_longest
 import math
 from typing import Any
 
@@ -22,8 +23,7 @@ Poly = list[Any]
 
 def padd(a: Sequence[Any], b: Sequence[Any]) -> Poly:
     """Sum of two polynomials."""
-    n = max(len(a), len(b))
-    return [(a[i] if i < len(a) else 0) + (b[i] if i < len(b) else 0) for i in range(n)]
+    return [x + y for x, y in zip_longest(a, b, fillvalue=0)]
 
 
 def psub(a: Sequence[Any], b: Sequence[Any]) -> Poly:
@@ -166,6 +166,17 @@ def positive_real_roots(p: Sequence[float]) -> list[float]:
         q.pop(0)
     if len(q) < 2:
         return []
+    if len(q) == 2:
+        x = -q[0] / q[1]
+        return [x] if x > 0 else []
+    if len(q) == 3:  # the quadratic formula, in its cancellation-free form
+        c, b_, a_ = q
+        disc = b_ * b_ - 4 * a_ * c
+        if disc < 0:
+            return []
+        t = -0.5 * (b_ + math.copysign(math.sqrt(disc), b_))
+        xs = [t / a_] + ([c / t] if t != 0 else [])
+        return sorted(x for x in xs if x > 0)
     # companion matrix eigenvalues, as np.roots does, without its input handling
     n = len(q) - 1
     comp = np.zeros((n, n))
@@ -212,7 +223,13 @@ def ratio_extrema(n: Sequence[Any], d: Sequence[Any]) -> list[tuple[float, float
     else:
         lim = math.inf if ns[-1] > 0 else -math.inf
     out.append((lim, math.inf))
-    w = psub(pmul(pderiv(ns), ds), pmul(ns, pderiv(ds)))
+    # stationarity n'd - nd' = sum over i, j of (i - j) n_i d_j y^(i+j-1), in one pass
+    w = [0.0] * max(1, len(ns) + len(ds) - 2)
+    for i, ni in enumerate(ns):
+        if ni:
+            for j, dj in enumerate(ds):
+                if i != j:
+                    w[i + j - 1] += (i - j) * ni * dj
     for ys in positive_real_roots(w):
         dv = peval(ds, ys)
         if dv != 0.0:
