@@ -82,6 +82,11 @@ def plant_poly(j: Any, b: Any, k: Any) -> Poly:
     return [k, b, j]
 
 
+def char_poly(law: ControlLaw, j: Any, b: Any, k: Any) -> Poly:
+    """Characteristic polynomial ``L P + k N_tau + s N_qdot`` of a law on the plant."""
+    return padd(padd(pmul(law.L, plant_poly(j, b, k)), pscale(law.Nt, k)), pshift(law.Nq))
+
+
 def closed_loop_polys(law: ControlLaw, j: Any, b: Any, k: Any) -> ClosedLoopPolys:
     """Interconnect a control law with the plant.
 
@@ -96,7 +101,7 @@ def closed_loop_polys(law: ControlLaw, j: Any, b: Any, k: Any) -> ClosedLoopPoly
     j, b, k : float or symbol
         Plant inertia (kg m^2), damping (N m s/rad) and stiffness (N m/rad).
     """
-    char = padd(padd(pmul(law.L, plant_poly(j, b, k)), pscale(law.Nt, k)), pshift(law.Nq))
+    char = char_poly(law, j, b, k)
     z_num = pscale(padd(psub(pmul(law.L, [b, j]), pshift(law.Na)), law.Nq), k)
     return ClosedLoopPolys(
         char=char,
@@ -595,7 +600,7 @@ class DOB(Addon):
         alpha = g["alpha"]
         qn, qd = butterworth2(hz_to_rad(g["filter_hz"]))
         one_minus = psub(qd, pscale(qn, alpha))  # (1 - a Q) * qd
-        char_i = closed_loop_polys(i, j, b, k).char
+        char_i = char_poly(i, j, b, k)
         return ControlLaw(
             L=pmul(i.L, one_minus),
             Lf=i.Lf,
