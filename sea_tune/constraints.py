@@ -17,8 +17,8 @@ from typing import Any
 
 from ._exact import Q
 from .controllers import ClosedLoopPolys
-from .passivity import _peval, _q, nonnegative_on_interval
-from .poly import Poly, abs2, pmul, pscale, psub, ratio_extrema, re_product_conj
+from .passivity import _q, nonnegative_on_interval
+from .poly import Poly, abs2, peval, pmul, pscale, psub, ratio_extrema, re_product_conj
 
 TWO_PI = 2.0 * math.pi
 
@@ -122,7 +122,7 @@ def verify(con: Constraint, xp_exact: Mapping[str, Poly]) -> Check:
     p = psub(a, [qc * x for x in b]) if con.sense == ">=" else psub([qc * x for x in b], a)
     x_lo, x_hi = (TWO_PI * con.lo_hz) ** 2, (TWO_PI * con.hi_hz) ** 2
     if con.point:
-        ok = _peval(_q(p), Q(x_lo)) >= 0
+        ok = peval(_q(p), Q(x_lo)) >= 0
     else:
         ok = nonnegative_on_interval(p, x_lo, None if math.isinf(x_hi) else x_hi)[0]
     slack, worst = _slack(con, a, b, xp_exact, x_lo, x_hi)
@@ -133,7 +133,7 @@ def verify(con: Constraint, xp_exact: Mapping[str, Poly]) -> Check:
 def _slack(con: Constraint, a: Poly, b: Poly, xp: Mapping[str, Poly], x_lo: float, x_hi: float) -> tuple[float, list[float]]:
     """Normalised slack on the band and the points where the ratio is worst (floats)."""
     if con.point:
-        r = float(_peval(a, Q(x_lo))) / float(_peval(b, Q(x_lo)))
+        r = float(peval(a, Q(x_lo))) / float(peval(b, Q(x_lo)))
         return (r / con.c - 1.0) if con.sense == ">=" else (1.0 - r / con.c), [x_lo]
     if con.passivity_like:
         # Re Z / |Z| = cos(phase Z), taken at the stationary points of Re Z (where a touching
@@ -167,5 +167,5 @@ def _ratio_at(a: Poly, b: Poly, x: float) -> float:
     if math.isinf(x):
         return float("nan")
     qx = Q(x)
-    den = _peval(_q(b), qx)
-    return float(_peval(_q(a), qx) / den) if den != 0 else math.inf
+    den = peval(_q(b), qx)
+    return float(peval(_q(a), qx) / den) if den != 0 else math.inf

@@ -25,9 +25,8 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from collections.abc import Mapping
 from typing import Any
 
 from .controllers import (
@@ -43,7 +42,7 @@ from .controllers import (
 from ._exact import Q, is_exact
 from .errors import ParameterError, UnattainableTargetError
 from .plant import Plant
-from .poly import abs2, psub, ratio_extrema, re_product_conj, routh_column
+from .poly import abs2, pderiv, peval, pmul, psub, ratio_extrema, re_product_conj, routh_column
 
 QPoly = list[Any]  # ascending, exact
 
@@ -69,7 +68,7 @@ def _is_zero(a: QPoly) -> bool:
 
 
 def _deriv(a: QPoly) -> QPoly:
-    return _trim([i * a[i] for i in range(1, len(a))] or [Q(0)])
+    return _trim(pderiv(a))
 
 
 def _divmod(a: QPoly, b: QPoly) -> tuple[QPoly, QPoly]:
@@ -99,8 +98,7 @@ def _gcd(a: QPoly, b: QPoly) -> QPoly:
 
 
 def _sub(a: QPoly, b: QPoly) -> QPoly:
-    n = max(len(a), len(b))
-    return _trim([(a[i] if i < len(a) else 0) - (b[i] if i < len(b) else 0) for i in range(n)])
+    return _trim(psub(a, b))
 
 
 def _sign_changes(vals: Sequence[Any]) -> int:
@@ -123,15 +121,15 @@ def _sturm(p: QPoly, lo: Any, hi: Any | None) -> tuple[int, bool]:
             break
         scale = abs(rem[-1])  # a positive constant keeps the numbers small; only signs matter
         seq.append([-c / scale for c in rem])
-    at_lo = [_peval(q, lo) for q in seq]
-    at_hi = [q[-1] for q in seq] if hi is None else [_peval(q, hi) for q in seq]
+    at_lo = [peval(q, lo) for q in seq]
+    at_hi = [q[-1] for q in seq] if hi is None else [peval(q, hi) for q in seq]
     return _sign_changes(at_lo) - _sign_changes(at_hi), len(seq[-1]) == 1
 
 
 def _deflate(p: QPoly, c: Any) -> tuple[QPoly, int]:
     """Divide out ``(x - c)^m`` with the largest m; returns the quotient and m."""
     m = 0
-    while len(p) > 1 and _peval(p, c) == 0:
+    while len(p) > 1 and peval(p, c) == 0:
         p = _divmod(p, [-c, Q(1)])[0]
         m += 1
     return p, m
@@ -150,28 +148,12 @@ def _odd_multiplicity_part(p: QPoly) -> QPoly:
     while len(b) > 1:
         f = _gcd(b, d)
         if i % 2 == 1:
-            out = _mul(out, f)
+            out = _trim(pmul(out, f))
         b = _divmod(b, f)[0]
         c = _divmod(d, f)[0]
         d = _sub(c, _deriv(b))
         i += 1
     return out
-
-
-def _peval(a: QPoly, x: Any) -> Any:
-    acc = Q(0)
-    for c in reversed(a):
-        acc = acc * x + c
-    return acc
-
-
-def _mul(a: QPoly, b: QPoly) -> QPoly:
-    out = [Q(0)] * (len(a) + len(b) - 1)
-    for i, x in enumerate(a):
-        if x:
-            for j, y in enumerate(b):
-                out[i + j] += x * y
-    return _trim(out)
 
 
 def is_hurwitz(den: Sequence[float | Any]) -> bool:
@@ -221,7 +203,7 @@ def nonnegative_on_interval(
         p, m_hi = _deflate(p, qhi)
         flip = m_hi % 2 == 1  # (x - hi)^m < 0 inside the interval for odd m
     sign = -1 if flip else 1  # sign of r / p inside the interval
-    if sign * _peval(p, qlo) < 0:
+    if sign * peval(p, qlo) < 0:
         return False, False
     count, squarefree = _sturm(p, qlo, qhi)
     if count == 0:
@@ -232,7 +214,7 @@ def nonnegative_on_interval(
         if not (0.0 < x < math.inf):
             continue
         qx = Q(float(x))
-        if qlo < qx and (qhi is None or qx < qhi) and sign * _peval(p, qx) < 0:
+        if qlo < qx and (qhi is None or qx < qhi) and sign * peval(p, qx) < 0:
             return False, False
     nonneg = _sturm(_odd_multiplicity_part(p), qlo, qhi)[0] == 0
     return nonneg, nonneg
@@ -406,7 +388,7 @@ def _alpha_from_ab(a: QPoly, b: QPoly) -> float:
         return math.inf
     vals = []
     for val, x in ratio_extrema(a, b):
-        bx = b[-1] if x == math.inf else _peval(b, Q(x))
+        bx = b[-1] if x == math.inf else peval(b, Q(x))
         if bx > 0:
             vals.append(val)
     return float(min(vals)) if vals else math.inf
