@@ -30,7 +30,7 @@ from ._exact import Q
 from .controllers import closed_loop_polys
 from .analysis import closed_loop
 from .passivity import _q, _sub, alpha_polys, largest_confirmed, nonnegative_on_halfline
-from .poly import eval_jw
+from .poly import eval_jw, peval
 
 if TYPE_CHECKING:
     from .tuner import Resolved
@@ -59,11 +59,12 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
     """Optimal alpha of an add-on with everything else fixed, decided exactly afterwards."""
     import cvxpy as cp
 
-    from .tuner import check_all, gains_at, initial_grids
+    from .tuner import check_all, gains_at, initial_grids, refine_grids
 
     variant = "sos" if r.spec.convex_passivity == "sos" else "lp"
     nested = r.controller.nest(r.fixed | {"alpha": 0.0})
     a, b, p0, p1 = alpha_polys(r.controller, r.problem.plant, nested["inner"], nested["filter_hz"])
+    af, bf = [float(c) for c in a], [float(c) for c in b]  # for the gridded rows
     lo, hi = r.bounds["alpha"]
     grids = initial_grids(r)
     info: dict[str, Any] = {"method": f"convex (cvxpy + Clarabel, passivity as {variant.upper()})", "rounds": []}
@@ -85,8 +86,7 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             else:
                 w = TWO_PI * grids["passivity"]
                 x = w * w
-                av = np.array([float(sum(float(c) * xi**k for k, c in enumerate(a))) for xi in x])
-                bv = np.array([float(sum(float(c) * xi**k for k, c in enumerate(b))) for xi in x])
+                av, bv = peval(af, x), peval(bf, x)
                 nrm = np.maximum(np.abs(av), np.abs(bv))
                 nrm[nrm == 0] = 1.0
                 cons.append((av - alpha * bv) / nrm >= 0)
@@ -95,8 +95,7 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             w = TWO_PI * grids["passivity_margin"]
             x = w * w
             d2 = np.abs(_cplx(p0.char, w)) ** 2
-            av = np.array([float(sum(float(c) * xi**k for k, c in enumerate(a))) for xi in x]) - margin.c * d2
-            bv = np.array([float(sum(float(c) * xi**k for k, c in enumerate(b))) for xi in x])
+            av, bv = peval(af, x) - margin.c * d2, peval(bf, x)
             # 10 ppm of the margin covers the curvature between grid points, so the exact check passes
             cons.append((av - alpha * bv) / d2 >= 1e-5 * margin.c)
         for con in r.constraints:
@@ -110,8 +109,7 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             bound = math.sqrt(con.c) * (1 - 1e-7)
             if np.all(np.abs(t1) == 0):
                 continue
-            re = cp.hstack([t0.real[i] + alpha * t1.real[i] for i in range(w.size)])
-            im = cp.hstack([t0.imag[i] + alpha * t1.imag[i] for i in range(w.size)])
+            re, im = t0.real + alpha * t1.real, t0.imag + alpha * t1.imag
             cons.append(cp.norm(cp.vstack([re, im]), 2, axis=0) <= bound)
         obj = cp.sum(cp.norm(cp.vstack([(z0.real + alpha * z1.real) / scale, (z0.imag + alpha * z1.imag) / scale]), 2, axis=0))
         prob = cp.Problem(cp.Minimize(obj), cons)
@@ -132,18 +130,14 @@ def solve_alpha(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
         if stable and all(c.ok for c in checks):
             info["certified_round"] = rnd
             return {"alpha": val}, info
-        added = 0
-        for c in checks:
-            if not c.ok and c.violations and c.name in grids:
-                grids[c.name] = np.unique(np.concatenate([grids[c.name], c.violations]))
-                added += len(c.violations)
+        refined = refine_grids(grids, checks)
         bad = [c.name for c in checks if not c.ok]
         const_bad = [n for n in bad if n in info["constant"]]
         if const_bad:
             words = "; ".join(k.words for k in r.constraints if k.name in const_bad)
             info.update(status="infeasible", message=f"infeasible: {words} does not depend on alpha and is not met; free more gains or relax it.")
             return None, info
-        if added == 0:
+        if not refined:
             info.update(status="not_certified", message=f"the convex answer alpha = {val:.6g} fails {bad} and no grid point can be added.")
             return None, info
     info.update(status="not_certified", message=f"no certified alpha after {r.spec.max_cuts} grid refinements.")
@@ -216,7 +210,7 @@ def solve_cpid_outer(r: Resolved, start: Mapping[str, float]) -> tuple[dict[str,
     """
     import cvxpy as cp
 
-    from .tuner import check_all, gains_at, initial_grids, objective_value
+    from .tuner import check_all, gains_at, initial_grids, objective_value, refine_grids
 
     ctrl, plant = r.controller, r.problem.plant
     free = [n for n in r.free if n in OUTER]
@@ -347,12 +341,7 @@ def solve_cpid_outer(r: Resolved, start: Mapping[str, float]) -> tuple[dict[str,
         if stable and all(c.ok for c in checks):
             info["certified_round"] = rnd
             return values, info
-        added = 0
-        for c in checks:
-            if not c.ok and c.violations and c.name in grids:
-                grids[c.name] = np.unique(np.concatenate([grids[c.name], c.violations]))
-                added += len(c.violations)
-        if added == 0:
+        if not refine_grids(grids, checks):
             break
         # restart from the feasible start on the refined grid: the steps keep feasibility only from a feasible point
         values, cur, best_f, rho = dict(start), np.array([start[n] for n in free]), f_start, 2.0

@@ -340,6 +340,17 @@ def check_all(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     return checks, stable
 
 
+def refine_grids(grids: dict[str, np.ndarray], checks: list[Check]) -> list[Check]:
+    """Add each failed check's violating frequencies to its grid (cutting planes).
+
+    Returns the checks that added points; point constraints have no grid.
+    """
+    refined = [c for c in checks if not c.ok and c.violations and c.name in grids]
+    for c in refined:
+        grids[c.name] = np.unique(np.concatenate([grids[c.name], np.asarray(c.violations)]))
+    return refined
+
+
 def gains_at(r: Resolved, values: Mapping[str, float]) -> Gains:
     """Gains from free values (clipped into their bounds: IPOPT may step 1e-8 outside) and the fixed ones."""
     flat = dict(r.fixed)
@@ -502,14 +513,11 @@ def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
             words = "; ".join(k.words for k in r.constraints if k.name in {c.name for c in const_bad})
             info.update(status="infeasible", message=f"infeasible: {words} does not depend on the free gains {r.free} and is not met; free more gains or relax it.")
             return None, info
-        added = 0
-        for c in best_checks:
-            if not c.ok and c.violations:
-                grids[c.name] = np.unique(np.concatenate([grids.get(c.name, np.empty(0)), np.asarray(c.violations)]))
-                added += len(c.violations)
-                if not nlp.add_points(c.name, c.violations):
-                    nlp, lam = None, None  # out of slots: rebuild on the grown grid
-        if added == 0:
+        refined = refine_grids(grids, best_checks)
+        for c in refined:
+            if not nlp.add_points(c.name, c.violations):
+                nlp, lam = None, None  # out of slots: rebuild on the grown grid
+        if not refined:
             break
     info["uncertified"] = _values(r, best_x) if best_x is not None else None
     return None, info
