@@ -462,17 +462,21 @@ def solve(
     return _finish(r, values, solver, t0)
 
 
+def start_points(r: Resolved, n: int) -> list[np.ndarray]:
+    """Seeded multi-start points in log-gains: the start itself, then up to 3x either side, in the bounds."""
+    rng = np.random.default_rng(r.spec.seed)
+    x_start = np.array([math.log(r.start[k]) for k in r.free])
+    lb = np.array([math.log(r.bounds[k][0]) for k in r.free])
+    ub = np.array([math.log(r.bounds[k][1]) for k in r.free])
+    return [x_start] + [
+        np.clip(x_start + rng.uniform(-1.0, 1.0, size=x_start.size) * math.log(3.0), lb, ub) for _ in range(n - 1)
+    ]
+
+
 def _solve_nlp(r: Resolved) -> tuple[dict[str, float] | None, dict[str, Any]]:
     from .nlp import TunerNLP
 
-    rng = np.random.default_rng(r.spec.seed)
-    x_start = np.array([math.log(r.start[n]) for n in r.free])
-    lb = np.array([math.log(r.bounds[n][0]) for n in r.free])
-    ub = np.array([math.log(r.bounds[n][1]) for n in r.free])
-    starts = [x_start] + [
-        np.clip(x_start + rng.uniform(-1.0, 1.0, size=x_start.size) * math.log(3.0), lb, ub)
-        for _ in range(r.spec.multistart - 1)
-    ]
+    starts = start_points(r, r.spec.multistart)
     grids = initial_grids(r)
     info: dict[str, Any] = {"method": "nlp (CasADi + IPOPT)", "starts": len(starts), "rounds": [], "iterations": 0}
     best_x = None
@@ -594,11 +598,8 @@ def _diagnose(r: Resolved) -> tuple[str, str]:
     grids = initial_grids(r)
     el = TunerNLP(r.controller, r.problem.plant, r.fixed, r.free, r.bounds, r.constraints, grids,
                   r.objective_hz, r.omega0, r.noise_ref, 0.0, elastic=True)
-    x_start = np.array([math.log(r.start[n]) for n in r.free])
-    rng = np.random.default_rng(r.spec.seed)
     best = None
-    for k in range(max(2, r.spec.multistart)):
-        xg = x_start if k == 0 else np.clip(x_start + rng.uniform(-1, 1, x_start.size) * math.log(3.0), el.lbx[: x_start.size], el.ubx[: x_start.size])
+    for xg in start_points(r, max(2, r.spec.multistart)):
         sol = el.solve(np.concatenate([xg, np.ones(len(r.constraints))]))
         if sol.status == "optimal" and (best is None or sol.f < best.f):
             best = sol
