@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 
 from .controllers import CONTROLLERS, PAPER_CONTROLLERS, ClosedLoopPolys, Controller, Gains, get_controller
 from .errors import ParameterError, UnattainableTargetError
-from .passivity import PassivityCertificate, certify_controller, is_hurwitz
+from .passivity import PassivityCertificate, certify, is_hurwitz
 from .plant import SENSORS
 from .poly import _normalised, abs2, eval_jw, positive_real_roots, ratio_extrema, x_scale_pow2
 from .problem import Problem, load_problem
@@ -264,9 +264,10 @@ def json_safe(x: Any) -> Any:
 
 def report(cl: ClosedLoop, problem: Problem, certificate: PassivityCertificate | None = None) -> ControllerReport:
     """All metrics of a closed loop, with its exact passivity certificate."""
-    cert = certificate or certify_controller(cl.controller, problem.plant, cl.gains)
+    exact = cl.controller.closed_loop(problem.plant, cl.gains, exact=True)  # built once, for both tests
+    cert = certificate or certify(exact.z_num, exact.char)
     # exact like the certificate (which tested char); H's denominator is Lf * char
-    stable = cert.stable and is_hurwitz(cl.controller.closed_loop(problem.plant, cl.gains, exact=True).h_den)
+    stable = cert.stable and is_hurwitz(exact.h_den)
     rms, asd_peak = {}, {}
     for s, t in cl.T.items():
         sigma = problem.sensors.sigma(s)
