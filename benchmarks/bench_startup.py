@@ -11,11 +11,18 @@ a fresh process (default 10), all in the same run:
   the backend's solver); the target is at most 0.4 s;
 * ``python -c "import sea_tune"``, for reference.
 
-``--before REV`` also times the same commands on another commit, checked out
-into a temporary git worktree and run from source (``PYTHONPATH``), so that
-before and after are measured side by side.
+The package is measured as ``pip install .`` leaves it: built and installed
+(without dependencies) into a temporary folder put first on ``PYTHONPATH``,
+with its bytecode compiled by pip. ``--source`` runs the working tree as it
+is instead; where ``PYTHONDONTWRITEBYTECODE`` is set (as on the machine of
+benchmarks/README.md) every process then compiles the package from source,
+about 0.13 s more per call.
 
-Run: ``python benchmarks/bench_startup.py [--runs 10] [--before REV] [--json FILE]``.
+``--before REV`` also times the same commands on another commit, checked out
+into a temporary git worktree and installed the same way, so that before and
+after are measured side by side.
+
+Run: ``python benchmarks/bench_startup.py [--runs 10] [--before REV] [--source] [--json FILE]``.
 """
 
 from __future__ import annotations
@@ -45,8 +52,15 @@ def timed(cmd: list[str], env: dict[str, str] | None, cwd: str) -> tuple[float, 
     return wall, out.stdout
 
 
+def install(tree: Path, target: Path) -> Path:
+    """``pip install --no-deps --target target tree``: the package as ``pip install .`` leaves it, bytecode included."""
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(tree)],
+                   check=True, capture_output=True, cwd=target.parent)
+    return target
+
+
 def measure(runs: int, src: Path | None) -> dict[str, Any]:
-    """Median wall times (s) of the commands, on the installed package or on the source tree ``src``."""
+    """Median wall times (s) of the commands, with ``src`` first on ``PYTHONPATH`` (None: the working tree)."""
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = str(src)
@@ -83,20 +97,25 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--before", metavar="REV", help="also time this commit (git worktree, from source)")
+    ap.add_argument("--source", action="store_true", help="run the working trees from source instead of installing them")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args()
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     res: dict[str, Any] = {
         "machine": {"python": platform.python_version(), "cores": os.cpu_count(), "platform": platform.platform()},
         "runs": args.runs,
-        "after": {"commit": rev, **measure(args.runs, None)},
+        "installed": not args.source,
+        "pythondontwritebytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
     }
-    if args.before:
-        with tempfile.TemporaryDirectory() as tmp:
-            wt = Path(tmp) / "before"
+    with tempfile.TemporaryDirectory() as tmp:
+        where = None if args.source else install(ROOT, Path(tmp) / "after")
+        res["after"] = {"commit": rev, **measure(args.runs, where)}
+        if args.before:
+            wt = Path(tmp) / "before-tree"
             subprocess.run(["git", "worktree", "add", "--detach", str(wt), args.before], cwd=ROOT, check=True, capture_output=True)
             try:
-                res["before"] = {"commit": args.before, **measure(args.runs, wt)}
+                where = wt if args.source else install(wt, Path(tmp) / "before")
+                res["before"] = {"commit": args.before, **measure(args.runs, where)}
             finally:
                 subprocess.run(["git", "worktree", "remove", "--force", str(wt)], cwd=ROOT, check=False, capture_output=True)
     for k in ("before", "after"):

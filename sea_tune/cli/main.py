@@ -20,6 +20,7 @@ or ``sea-tune CMD: interrupted by SIGINT; ...``, and never a traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import signal
 import sys
@@ -100,6 +101,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             if stop.abandoned is not None:
                 exit_now(stop.exit_code)  # the solver thread cannot be stopped, only left behind
             return stop.exit_code
+
+
+def console() -> int:
+    """The ``sea-tune`` console script and ``python -m sea_tune.cli``: :func:`main`, then a quick exit.
+
+    After the command, the cyclic garbage collector's final passes over the
+    solve's object graph (exact polynomials, CasADi functions) would cost 0.1
+    to 0.2 s of every call at interpreter exit; freezing the heap skips them.
+    Nothing is left unwritten: every file the commands write is closed and
+    renamed into place before they return, and reference-counted objects are
+    still finalised.
+    """
+    code = main()
+    gc.freeze()
+    return code
 
 
 def _main(argv: list[str]) -> int:
