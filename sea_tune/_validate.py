@@ -44,6 +44,7 @@ LIMITS: dict[str, Limit] = {
     "gain": Limit(1e-12, 1e12, "", "controller gain"),
     "impedance": Limit(0.0, 1e9, "N m s/rad", "impedance"),
     "torque_asd": Limit(1e-12, 1e6, "N m", "noise-torque ASD"),
+    "torque_rms": Limit(1e-12, 1e6, "N m", "noise-torque RMS"),
     "peak_db": Limit(0.0, 200.0, "dB", "resonance peak"),
     "weight": Limit(0.0, 1e6, "", "weight"),
     "tracking_error": Limit(1e-9, 1e6, "", "tracking error |1 - H|"),

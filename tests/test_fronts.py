@@ -76,6 +76,9 @@ def test_points_are_certified_and_nondominated(fronts, controller):
         # the front's metrics are the result's own figures
         assert p.y == pytest.approx(p.result.objective_parts["impedance_db"], abs=0)
         assert p.x == pytest.approx(math.sqrt(sum(v * v for v in p.result.report.noise_rms.values())), rel=1e-12)
+        # a true epsilon-constraint: the point's measured total RMS is within the bound it was tuned for
+        assert p.bound == {"noise_rms_max": p.epsilon} and p.result.spec["noise_rms_max"] == p.epsilon
+        assert p.x <= p.epsilon, (controller, p.x, p.epsilon)
     # independently of the stored flags: no point is beaten in one metric and matched in the other by another,
     # beyond what each figure is accurate to (the objective to 1e-6 dB, the noise RMS to 1e-9 relative)
     tx = lambda v: 1e-9 * abs(v)  # noqa: E731

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -84,6 +85,35 @@ def noise_rms(t: Rational, sigma: float, band_hz: tuple[float, float]) -> float:
                 f = np.linspace(a, b, 20001)
                 total += float(np.trapezoid(t.mag(TWO_PI * f) ** 2, f))
     return sigma * math.sqrt(total / (hi - lo))
+
+
+#: panels per decade of :func:`linear_band_nodes`, and its Gauss-Legendre nodes per panel
+RMS_PANELS_PER_DECADE = 6
+RMS_NODES_PER_PANEL = 8
+#: decades of :func:`linear_band_nodes` below the top of the band on geometric panels (one panel below them)
+RMS_DECADES = 5
+
+
+def linear_band_nodes(band_hz: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes (Hz) and weights of the mean over linear frequency on ``band_hz``: the noise RMS of a fixed quadrature.
+
+    ``sum(w * |T|^2) sigma^2`` approximates :func:`noise_rms` squared (the
+    tuner's posed ``noise_rms_max``). Composite Gauss-Legendre on geometric
+    panels (:data:`RMS_PANELS_PER_DECADE` per decade over the top
+    :data:`RMS_DECADES` decades, one panel below), so that a resonance
+    anywhere in the band spans several nodes whatever the gains.
+    """
+    lo, hi = band_hz
+    bottom = max(lo, hi * 10.0**-RMS_DECADES)
+    n = max(1, math.ceil(math.log10(hi / bottom) * RMS_PANELS_PER_DECADE - 1e-9))
+    e = np.geomspace(bottom, hi, n + 1)
+    if lo < bottom:
+        e = np.concatenate([[lo], e])
+    x, w = np.polynomial.legendre.leggauss(RMS_NODES_PER_PANEL)
+    a, b = e[:-1, None], e[1:, None]
+    f = (0.5 * (b - a) * x + 0.5 * (a + b)).ravel()
+    wt = (0.5 * (b - a) * w).ravel() / (hi - lo)
+    return f, wt
 
 
 #: Gauss-Legendre nodes per decade of the impedance band (16 per half decade)
@@ -202,6 +232,18 @@ def noise_rms_numeric(t: Any, sigma: float, band_hz: tuple[float, float], *, rto
             break
         prev = total
     return sigma * math.sqrt(total / (hi - lo))
+
+
+def loop_noise_rms(loop: Any, band_hz: tuple[float, float], sigmas: Mapping[str, float]) -> dict[str, float]:
+    """Each sensor's RMS noise torque (N m) of an ideal or sampled loop: the reports' ``noise_rms``.
+
+    ``sigmas`` maps each sensor of ``loop.T`` to its noise standard deviation;
+    white noise spread flat over ``band_hz`` (Hz). The ideal loop's by
+    adaptive quadrature (:func:`noise_rms`), the sampled one's by doubling
+    composite Gauss-Legendre (:func:`noise_rms_numeric`).
+    """
+    rms = noise_rms_numeric if isinstance(loop, SampledLoop) else noise_rms
+    return {s: rms(t, sigmas[s], band_hz) for s, t in loop.T.items()}
 
 
 def loop_bandwidth(loop: Any) -> float:

@@ -17,8 +17,7 @@ from .metrics import (
     bandwidth,
     bandwidth_numeric,
     impedance_db_mean,
-    noise_rms,
-    noise_rms_numeric,
+    loop_noise_rms,
     peak_gain,
     peak_numeric,
     resonance_peak_db,
@@ -124,10 +123,10 @@ def report(loop: ClosedLoop | SampledLoop, problem: Problem, certificate: Passiv
     cert = certificate or certify(exact.z_num, exact.char)
     # exact like the certificate (which tested char); H's denominator is Lf * char
     stable = cert.stable and is_hurwitz(exact.h_den)
-    rms, asd_peak = {}, {}
+    rms = loop_noise_rms(cl, problem.analysis.noise_band_hz, {s: problem.sensors.sigma(s) for s in cl.T})
+    asd_peak = {}
     for s, t in cl.T.items():
         sigma = problem.sensors.sigma(s)
-        rms[s] = noise_rms(t, sigma, problem.analysis.noise_band_hz)
         pk, wpk = peak_gain(t)
         asd_peak[s] = {"asd": pk * sigma, "hz": wpk / TWO_PI}
     return ControllerReport(
@@ -154,10 +153,10 @@ def _sampled_report(loop: SampledLoop, problem: Problem, response: int | None) -
     f_max = loop.valid_below_hz
     stable = loop.stable
     pas = loop.passivity()
-    rms, asd_peak = {}, {}
+    rms = loop_noise_rms(loop, problem.analysis.noise_band_hz, {s: problem.sensors.sigma(s) for s in loop.T})
+    asd_peak = {}
     for s, t in loop.T.items():
         sigma = problem.sensors.sigma(s)
-        rms[s] = noise_rms_numeric(t, sigma, problem.analysis.noise_band_hz)
         pk, wpk = peak_numeric(t, f_max)
         asd_peak[s] = {"asd": pk * sigma, "hz": wpk / TWO_PI}
     return ControllerReport(

@@ -9,20 +9,15 @@ certificate, and a failed point is kept with its status.
 * A metric the tuner bounds directly (``noise_asd_peak:SENSOR``,
   ``bandwidth_hz``, ``peak_db``, ``tracking_error``, ``delay_margin_ms``)
   is swept as that bound, over ``FrontSpec.x_range`` or a default range.
-* ``noise_rms``: the tuner bounds noise sensor by sensor, by each sensor's
-  noise-ASD peak (``tune.noise_asd_max``); it has no bound on a total RMS.
-  So a ``noise_rms`` front sweeps those budgets together, by one factor,
+* ``noise_rms`` is swept as ``tune.noise_rms_max``, the tuner's bound on
+  the total RMS noise torque (every sensor's noise-ASD budget lifted),
   between two anchors solved first: the *loud* anchor, the lowest
-  impedance with no noise budget, and the *quiet* anchor, the lowest noise
-  penalty (``noise_weight`` large). At ``t`` in [0, 1] each sensor's
-  budget is ``b (1 + t (s - 1))``: ``b`` the quiet anchor's ASD peak, and
-  ``s`` the smallest factor that lets the loud anchor through. The quiet
-  anchor meets every budget of the path, so every point is feasible, and
-  the loud one the last; each point's x is its measured total RMS.
-  The points are certified optima of their budgets; they trace the
-  trade-off in total RMS as far as budgets of that shape reach it (a
-  design that spreads its noise differently over the sensors can lie
-  beyond it).
+  impedance with no noise bound, and the *quiet* anchor, the lowest noise
+  penalty (``noise_weight`` large). The quiet anchor meets every bound of
+  the sweep, so every point is feasible, and the loud one the loosest. The
+  quiet anchor minimises the penalty (the noise PSD averaged over
+  log-frequency), not the RMS itself, so designs a little quieter in RMS
+  than the front's quiet end can exist.
 
 **Weighted sum** (``FrontSpec.method = "weighted"``), for comparison:
 sweeps ``tune.noise_weight`` with the noise budgets lifted. It reaches only
@@ -33,8 +28,8 @@ and its penalty is the noise PSD averaged over log-frequency, not the RMS.
 **Schedule.** The points are ordered from the tightest bound to the loosest
 and cut into ``FrontSpec.chains`` chains (a fixed number, whatever the
 executor). Each chain runs from its loosest bound to its tightest: its
-first point is solved cold (the loosest of all also from the loud anchor,
-the better kept), and each next one starts from the point before. Then
+first point is solved cold and from the loud anchor, the better kept, and
+each next one starts from the point before (that one start only). Then
 every point that a certified design known to meet its bound beats (a
 tighter point's; on a noise path any design within its budgets), or that
 failed, is re-solved from the best of them (``repair_rounds``). Every task's input comes from results only, so the front
@@ -428,7 +423,7 @@ def solve_task(arg: Mapping[str, Any]) -> dict[str, Any]:
 
     try:
         spec = arg["spec"]
-        res = solve(arg["problem"], arg["controller"], spec, warm_start=arg.get("warm"))
+        res = solve(arg["problem"], arg["controller"], spec, warm_start=arg.get("warm"), warm_cuts=arg.get("warm_cuts"))
         if res.status != Status.OPTIMAL and spec.method == "auto" and res.solver.get("method", "").startswith("convex"):
             # the convex alpha path can stall on a tight noise budget that the NLP certifies: try it
             again = solve(arg["problem"], arg["controller"], replace(spec, method="nlp"), warm_start=arg.get("warm"))
@@ -518,7 +513,7 @@ def _check_controller(ctrl: Controller, problem: Problem, ax: _Axes, spec: TuneS
 def _lift(spec: TuneSpec, ctrl: Controller, swept: Metric) -> TuneSpec:
     """The spec with the swept bound lifted (the loud anchor's, and the weighted sum's)."""
     if swept.kind == "noise_rms":
-        return replace(spec, noise_asd_max={s: NO_BUDGET for s in ctrl.sensors})
+        return replace(spec, noise_asd_max={s: NO_BUDGET for s in ctrl.sensors}, noise_rms_max=None)
     if swept.kind == "noise_asd_peak":
         return replace(spec, noise_asd_max={**(spec.noise_asd_max or {}), swept.sensor: NO_BUDGET})
     if swept.kind == "peak_db":
@@ -535,6 +530,8 @@ def _bounded(spec: TuneSpec, swept: Metric, eps: float) -> tuple[TuneSpec, dict[
     if swept.kind == "noise_asd_peak":
         b = {**(spec.noise_asd_max or {}), swept.sensor: eps}
         return replace(spec, noise_asd_max=b), {"noise_asd_max": b}
+    if swept.kind == "noise_rms":
+        return replace(spec, noise_rms_max=eps), {"noise_rms_max": eps}
     if swept.kind == "bandwidth_hz":
         return replace(spec, bandwidth_hz=eps), {"bandwidth_hz": eps}
     if swept.kind == "peak_db":
@@ -565,27 +562,17 @@ def _grid(sw: _Sweep, ax: _Axes, fs: FrontSpec, n: int, problem: Problem, got: M
         return
     if s.kind in ("noise_rms", "noise_asd_peak"):
         loud, quiet = _metrics_of(got.get("loud")), _metrics_of(got.get("quiet"))
-        sensors = ctrl.sensors if s.kind == "noise_rms" else (s.sensor,)
-        quiet_b: dict[str, float] = {}
-        scale = 1.0
-        for sn in sensors:
-            key = f"noise_asd_peak:{sn}"
-            b = quiet.get(key, math.nan) if quiet else math.nan
-            a = loud.get(key, math.nan) if loud else math.nan
-            if not (math.isfinite(b) and b > 0):  # no quiet anchor: the loud one alone
-                b = a
-            if not (math.isfinite(b) and b > 0):
-                continue  # a sensor that feeds no noise back sets no budget
-            quiet_b[sn] = b * (1 + BUDGET_RTOL)
-            if math.isfinite(a):
-                scale = max(scale, a * (1 + BUDGET_RTOL) / quiet_b[sn])
-        base = spec.noise_asd_max or {}
-        for t in np.linspace(0.0, 1.0, n):
-            lam = 1.0 + float(t) * (scale - 1.0)
-            budgets = {**({} if s.kind == "noise_rms" else base),
-                       **{sn: NO_BUDGET for sn in (ctrl.sensors if s.kind == "noise_rms" else ())},
-                       **{sn: b * lam for sn, b in quiet_b.items()}}
-            sw.grid.append((float(t), replace(spec, noise_asd_max=budgets), {"noise_asd_max": budgets}))
+        a = loud.get(s.name, math.nan) if loud else math.nan
+        b = quiet.get(s.name, math.nan) if quiet else math.nan
+        if not (math.isfinite(b) and b > 0):  # no quiet anchor: the loud one alone
+            b = a
+        if not (math.isfinite(b) and b > 0):
+            return  # no anchor: the curve is left empty, and says why (see _assemble)
+        hi = max(a, b) if math.isfinite(a) else b
+        lifted = _lift(spec, ctrl, s)
+        for e in np.linspace(b, hi, n) * (1 + BUDGET_RTOL):  # tightest first; each anchor just inside its end
+            sp, bound = _bounded(lifted, s, float(e))
+            sw.grid.append((float(e), sp, bound))
         return
     lo_hi = fs.x_range
     if lo_hi is None:
@@ -619,6 +606,13 @@ def _metrics_of(rec: Any) -> dict[str, float] | None:
     if "result" in rec and rec["result"].get("status") != Status.OPTIMAL:
         return None
     return dict(rec["metrics"])
+
+
+def _cuts_of(rec: Any) -> dict[str, list[float]] | None:
+    """The grid cuts a certified result record needed (its warm start's cuts), else None."""
+    if _gains_of(rec) is None:
+        return None
+    return rec["result"].get("solver", {}).get("cuts_hz")
 
 
 def _gains_of(rec: Any) -> dict[str, float] | None:
@@ -729,7 +723,7 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
     ex = executor or SerialExecutor()
     for sw in sweeps:
         sw.grid = []  # a plan may be run twice
-    count = _Progress(progress, sum(len(sw.anchors) + len(REFERENCES) + points + (1 if "loud" in sw.anchors else 0) for sw in sweeps))
+    count = _Progress(progress, sum(len(sw.anchors) + len(REFERENCES) + points + (min(fs.chains, points) if "loud" in sw.anchors else 0) for sw in sweeps))
 
     # wave 1: anchors and reference designs
     tasks = []
@@ -758,8 +752,9 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
                     sp = replace(sp, multistart=min(fs.warm_multistart, sp.multistart))
                     tasks.append(_solve(key, prob, c, sp, tuple(steps)))
                     steps.append((key,))
-                elif k == len(sw.grid) - 1 and _gains_of(loud) is not None:
-                    # the loosest bound, which the loud anchor meets: from it (one start) and cold, the better kept
+                elif _gains_of(loud) is not None:
+                    # a chain's head: from the loud anchor (one start: it continues the loosest bounds' branch
+                    # down, where a cold solve can settle in another basin) and cold, the better kept
                     warm = replace(sp, multistart=min(fs.warm_multistart, sp.multistart))
                     tasks.append(Task(key, solve_task, _const({"problem": prob, "controller": c, "spec": warm, "warm": _gains_of(loud)})))
                     tasks.append(Task(key + "/cold", solve_task, _const({"problem": prob, "controller": c, "spec": sp, "warm": None})))
@@ -777,8 +772,8 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
             best[key] = (min((second[q] for q in (key, key + "/cold") if q in second), key=_rank), False)
 
     # wave 3: repairs. Every certified design known to meet a point's bound is a start for it: a tighter
-    # point's, and on a noise path any design (an anchor, another point) whose ASD peaks are within its
-    # budgets. A point that one of them beats is re-solved from the best of them.
+    # point's, and on a noise path any design (an anchor, another point) within its bound. A point that
+    # one of them beats is re-solved from the best of them.
     if fs.method == "epsilon" and ax.swept.kind != "bandwidth_hz":
         for _ in range(fs.repair_rounds):
             tasks = []
@@ -790,8 +785,7 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
                 for k in range(len(sw.grid)):
                     f = _objective(recs[k])
                     if noise:
-                        budgets = sw.grid[k][2]["noise_asd_max"]
-                        known = [r for r in pool + recs if _within(r, budgets)]
+                        known = [r for r in pool + recs if _within(r, ax.swept, sw.grid[k][0])]
                     else:
                         known = recs[:k]
                     scored = [(_impedance(r), i) for i, r in enumerate(known) if _impedance(r) is not None]
@@ -801,7 +795,7 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
                     if f is None or f > g + REPAIR_DB:
                         sp = replace(sw.grid[k][1], multistart=min(fs.warm_multistart, sw.grid[k][1].multistart))
                         tasks.append(Task(f"{c}/p{k}", solve_task, _const({"problem": prob, "controller": c, "spec": sp,
-                                                                             "warm": _gains_of(known[i])})))
+                                                                             "warm": _gains_of(known[i]), "warm_cuts": _cuts_of(known[i])})))
             if not tasks:
                 break
             for key, rec in run_graph(ex, tasks, count.extra).items():
@@ -816,12 +810,10 @@ def _impedance(rec: Any) -> float | None:
     return None if m is None else m.get("impedance_db")
 
 
-def _within(rec: Any, budgets: Mapping[str, float]) -> bool:
-    """A certified design whose every noise-ASD peak is within ``budgets`` (with the path's margin)."""
+def _within(rec: Any, swept: Metric, eps: float) -> bool:
+    """A certified design whose swept noise metric is within ``eps`` (with the path's margin)."""
     m = _metrics_of(rec)
-    if m is None:
-        return False
-    return all(m.get(f"noise_asd_peak:{s}", 0.0) <= b / (1 + BUDGET_RTOL) for s, b in budgets.items())
+    return m is not None and m.get(swept.name, math.inf) <= eps / (1 + BUDGET_RTOL)
 
 
 def _rank(rec: Any) -> tuple[bool, float]:
@@ -864,17 +856,19 @@ class _Progress:
 
 
 def _solve(key: str, prob: Problem, controller: str, spec: TuneSpec, steps: Sequence[tuple[str, ...]]) -> Task:
-    """A tuning task warm-started from a chain: the best certified result of its latest step that has one."""
+    """A tuning task warm-started from a chain: the best certified result of its latest step that has one,
+    with the grid cuts that result needed."""
     deps = tuple(k for step in steps for k in step)
 
     def payload(got: Mapping[str, Any]) -> dict[str, Any]:
-        warm = None
+        warm = cuts = None
         for step in reversed(steps):
             ok = [got[k] for k in step if _objective(got[k]) is not None]
             if ok:
-                warm = _gains_of(min(ok, key=_objective))
+                rec = min(ok, key=_objective)
+                warm, cuts = _gains_of(rec), _cuts_of(rec)
                 break
-        return {"problem": prob, "controller": controller, "spec": spec, "warm": warm}
+        return {"problem": prob, "controller": controller, "spec": spec, "warm": warm, "warm_cuts": cuts}
 
     return Task(key, solve_task, payload, deps)
 

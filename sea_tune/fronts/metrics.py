@@ -17,7 +17,8 @@ name                       unit       better  what
 =========================  =========  ======  ===================================================
 
 Each value is read from a :class:`~sea_tune.tuning.result.TuneResult` (its
-report), on the problem's model, by :func:`point_metrics`.
+report), on the problem's model, by :func:`report_metrics`; :data:`BOUNDS`
+names the tuner's bound that a front sweeps for each.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from ..units import TWO_PI
 #: how the tuner bounds each metric (the epsilon-constraint's handle); None: the tuner's objective
 BOUNDS = {
     "impedance_db": None,
-    "noise_rms": "noise_asd_max",
+    "noise_rms": "noise_rms_max",
     "noise_asd_peak": "noise_asd_max",
     "bandwidth_hz": "bandwidth_hz",
     "peak_db": "resonance_peak_db",

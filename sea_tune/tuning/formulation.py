@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.metrics import (
+    linear_band_nodes,
     log_band_nodes,
     loop_bandwidth,
     peak_from_damping,
@@ -137,6 +138,11 @@ class Constraint:
     every_scenario : bool
         Must hold in every scenario of the spec (stability-type requirements:
         passivity and its margin), not only on the nominal model.
+    integral : bool
+        Not a bound at each frequency but one on a mean over the band:
+        ``noise_rms``, the total noise PSD ``sum_s mean |T_s|^2 sigma_s^2`` on
+        the nodes :attr:`Resolved.rms_hz` is at most ``c`` (``a`` and ``b``
+        unused). It has no grid to cut; its check is the report's integral.
     """
 
     name: str
@@ -151,6 +157,7 @@ class Constraint:
     extra_a: tuple[Any, ...] | str | None = None
     extra_b: tuple[Any, ...] | str | None = None
     every_scenario: bool = False
+    integral: bool = False
 
     def polys(self, xp: Mapping[str, Poly], as_float: bool = False) -> tuple[Poly, Poly]:
         """``(a, b)`` for this constraint from :func:`x_polys` output.
@@ -222,6 +229,13 @@ class Resolved:
     #: nodes (Hz) and weights of the noise penalty's mean over log-frequency
     penalty_hz: np.ndarray | None = None
     penalty_w: np.ndarray | None = None
+    #: nodes (Hz) and weights of the mean over the noise band of ``noise_rms`` (:func:`~sea_tune.analysis.metrics.linear_band_nodes`)
+    rms_hz: np.ndarray | None = None
+    rms_w: np.ndarray | None = None
+    #: ``start`` is a warm start (a neighbouring solution), not the reference design
+    warm_started: bool = False
+    #: grid cuts the warm start's own solve needed (Hz, by constraint), added to the initial grids
+    warm_cuts: dict[str, np.ndarray] = field(default_factory=dict)
     #: what a backend computed that its infeasibility diagnosis can reuse (not part of the problem)
     artefacts: dict[str, Any] = field(default_factory=dict)
 
@@ -368,6 +382,12 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     extra = sorted(set(budgets) - set(controller.sensors))
     if extra:
         raise ParameterError(f"tune.noise_asd_max: {controller.name} does not use sensor(s) {extra}; it uses {list(controller.sensors)}")
+    rms_hz = rms_w = None
+    if spec.noise_rms_max is not None:
+        band = problem.analysis.noise_band_hz
+        rms_hz, rms_w = linear_band_nodes(band)
+        cons.append(Constraint("noise_rms", f"total noise RMS <= {spec.noise_rms_max:.4g} N m (white sensor noise on {band[0]:g}-{band[1]:g} Hz)",
+                               "", "", spec.noise_rms_max ** 2, "<=", band[0], band[1], integral=True))
 
     t = spec.tracking_error_max
     if t == "reference":
@@ -405,18 +425,21 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     grid = np.logspace(math.log10(f0) - 3, hi_grid, 5 * spec.grid_per_decade + 1)
     obj, obj_w = log_band_nodes(spec.impedance_band_hz or problem.analysis.impedance_band_hz)
     return Resolved(controller, problem, spec, free, fixed, start, bounds, cons, omega0, ref_gains, ref_src, noise_ref, obj, grid, scen,
-                    h_ref_gains, obj_w, pen_hz, pen_w)
+                    h_ref_gains, obj_w, pen_hz, pen_w, rms_hz, rms_w)
 
 
-def initial_grids(r: Resolved) -> dict[str, np.ndarray]:
-    """Each banded constraint's grid: the common grid inside its band, plus the band's ends."""
+def initial_grids(r: Resolved, *, warm: bool = True) -> dict[str, np.ndarray]:
+    """Each banded constraint's grid: the common grid inside its band, plus the band's ends (and, with
+    ``warm``, the warm start's cuts inside the band)."""
     out = {}
     for c in r.constraints:
-        if c.point:
+        if c.point or c.integral:
             continue
         g = r.grid_hz[(r.grid_hz >= c.lo_hz) & (r.grid_hz <= c.hi_hz)]
         ends = [x for x in (c.lo_hz, c.hi_hz) if 0 < x < math.inf]
-        out[c.name] = np.unique(np.concatenate([g, ends]))
+        cuts = np.asarray(r.warm_cuts.get(c.name, []) if warm else [], float)
+        cuts = cuts[(cuts > c.lo_hz) & (cuts <= c.hi_hz)]
+        out[c.name] = np.unique(np.concatenate([g, ends, cuts]))
     return out
 
 
@@ -487,12 +510,16 @@ def start_points(r: Resolved, n: int) -> list[np.ndarray]:
     on the default problem under ``--ideal`` the best cascaded PID lies about
     10x from the Table 2 gains in the integral gains, out of reach of most
     random starts); then ``n - 1`` seeded uniform points up to 3x either side.
-    Every point is clipped into the bounds.
+    Every point is clipped into the bounds. A warm start with ``n = 1`` is
+    the one start: a continuation from a neighbouring solution (the fronts'
+    chains), not a fresh search.
     """
     rng = np.random.default_rng(r.spec.seed)
     x_start = np.array([math.log(r.start[k]) for k in r.free])
     lb = np.array([math.log(r.bounds[k][0]) for k in r.free])
     ub = np.array([math.log(r.bounds[k][1]) for k in r.free])
+    if r.warm_started and n == 1:
+        return [x_start]
     core = halton(CORE_STARTS, x_start.size)
     fixed = [np.clip(x_start + (2 * h - 1) * math.log(CORE_SPAN), lb, ub) for h in core]
     rand = [np.clip(x_start + rng.uniform(-1.0, 1.0, size=x_start.size) * math.log(3.0), lb, ub) for _ in range(n - 1)]

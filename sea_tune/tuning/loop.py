@@ -139,6 +139,8 @@ def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None)
                 if best is None or f < best[0]:
                     best = (f, dict(cand), checks)
                     info["certified_round"] = cut
+                    plain = initial_grids(r, warm=False)  # what this answer's grid needed: a warm start's cuts
+                    info["cuts_hz"] = {n: np.setdiff1d(g, plain[n]).tolist() for n, g in grids.items() if n in plain}
                 break
             rec["violated"] = violated
             const_bad = {c.name for c in checks if not c.ok and c.name in constant}

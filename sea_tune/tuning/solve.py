@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .. import _validate as _v
 from .._io import json_safe
@@ -32,7 +34,7 @@ from .formulation import Resolved, gains_at, objective_parts, objective_value, r
 from .loop import LoopResult, binding, run
 from .result import TuneResult
 from .spec import TuneSpec, spec_from_problem
-from .verify import Check, check_all
+from .verify import Check, check_all, verify_integral
 
 
 def solve(
@@ -42,6 +44,7 @@ def solve(
     *,
     bandwidth_hz: float | None = None,
     warm_start: TuneResult | Mapping[str, float] | None = None,
+    warm_cuts: Mapping[str, Sequence[float]] | None = None,
 ) -> TuneResult:
     """Tune a controller's gains by optimisation and certify the answer exactly.
 
@@ -57,7 +60,14 @@ def solve(
         Overrides the spec's bandwidth target (an equality), Hz.
     warm_start : TuneResult or dict, optional
         Gains to start from (first of the multi-start points), e.g. the
-        previous point of a sweep.
+        previous point of a sweep. With ``spec.multistart = 1`` it is the
+        only start (a continuation); otherwise the fixed and seeded starts
+        follow it.
+    warm_cuts : dict, optional
+        ``{constraint: frequencies in Hz}`` to add to the initial grids: the
+        cutting planes a neighbouring solve needed (its ``solver["cuts_hz"]``),
+        so that a continuation does not find them again. A TuneResult given
+        as ``warm_start`` brings its own.
 
     Returns
     -------
@@ -74,8 +84,18 @@ def solve(
     r = resolve(prob, ctrl, sp)
     if warm_start is not None:
         _apply_warm_start(r, warm_start)
+        if warm_cuts is None and isinstance(warm_start, TuneResult):
+            warm_cuts = (warm_start.solver or {}).get("cuts_hz")
+    if warm_cuts is not None:
+        if not isinstance(warm_cuts, Mapping):
+            raise ParameterError(f"warm_cuts must be a dict {{constraint: [Hz, ...]}}, got {type(warm_cuts).__name__}")
+        r.warm_cuts = {str(k): np.array([_v.positive(f"warm_cuts.{k}", f) for f in fs], float) for k, fs in warm_cuts.items()}
     chain = choose(r)
-    first = run(chain[0], r)
+    relaxed = _relaxation_first(r) if sp.method == "auto" else None
+    if relaxed is not None:
+        first, chain = relaxed
+    else:
+        first = run(chain[0], r)
     out, info = first, first.info
     if first.status == Status.INFEASIBLE and first.solver_failed:
         diagnosis = chain[0].diagnose(r)
@@ -89,6 +109,33 @@ def solve(
         if polished.values is not None and objective_value(r, gains_at(r, polished.values)) < objective_value(r, gains_at(r, out.values)):
             out = replace(out, values=polished.values, checks=polished.checks)
     return _finish(r, out, info, t0)
+
+
+def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
+    """A bound only the NLP can pose (``noise_rms_max``), where a convex backend solves the rest: the convex
+    answer without it, if it already meets it.
+
+    That answer is optimal for the relaxed problem and feasible for the
+    bounded one, so it is optimal for the bounded one too; and it is exact
+    where the NLP backs off by its grid margin (an add-on's alpha at the
+    passivity limit, the loud end of a noise front). None when the relaxation
+    does not apply, fails, or misses the bound (then the NLP solves it all).
+    """
+    integral = [c for c in r.constraints if c.integral]
+    if not integral:
+        return None
+    r0 = resolve(r.problem, r.controller, replace(r.spec, noise_rms_max=None))
+    chain0 = choose(r0)
+    if chain0[0].method == "nlp" or r0.free != r.free:
+        return None
+    out0 = run(chain0[0], r0)
+    if out0.status != Status.OPTIMAL or out0.values is None or out0.checks is None:
+        return None
+    extra = [verify_integral(c, r, gains_at(r, out0.values)) for c in integral]
+    if not all(c.ok for c in extra):
+        return None
+    info = {**out0.info, "relaxation": "solved without tune.noise_rms_max, which its answer meets"}
+    return replace(out0, checks=list(out0.checks) + extra, info=info), chain0
 
 
 def _apply_warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float]) -> None:
@@ -105,6 +152,7 @@ def _apply_warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float])
             x = _v.positive(f"warm_start.{n}", ws[n], "gains are optimised in log-space")
             lo, hi = r.bounds[n]
             r.start[n] = min(max(x, lo), hi)
+    r.warm_started = True
 
 
 def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> TuneResult:

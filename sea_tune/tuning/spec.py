@@ -92,6 +92,13 @@ class TuneSpec:
     noise_asd_max : dict, optional
         ``{sensor: max noise ASD in N m}`` over all frequencies. A sensor not
         named keeps its default, the reference's ASD peak.
+    noise_rms_max : float, optional
+        Bound on the total RMS noise torque (N m) of all the controller's
+        sensors together (the root sum of squares of each sensor's RMS, white
+        noise spread flat over ``analysis.noise_band_hz``): the fronts'
+        ``noise_rms``. Posed in the NLP by composite Gauss-Legendre on the
+        noise band (:func:`~sea_tune.analysis.metrics.linear_band_nodes`) and
+        verified with the report's adaptive integral. None: no bound.
     noise_weight : float
         Weight of the noise penalty in the objective: for each sensor, its
         noise PSD ``(|T| sigma)^2`` averaged over log-frequency on the
@@ -159,6 +166,7 @@ class TuneSpec:
     passivity_margin: float = 0.0
     margin_band_hz: tuple[float, float] = (0.1, 10.0)
     noise_asd_max: Mapping[str, float] | None = None
+    noise_rms_max: float | None = None
     noise_weight: float = 0.0
     tracking_error_max: float | str | None = "reference"
     tracking_band_hz: float = 1.0
@@ -211,6 +219,8 @@ class TuneSpec:
             object.__setattr__(
                 self, "noise_asd_max", {s: v.positive(f"tune.noise_asd_max.{s}", b, limit="torque_asd") for s, b in self.noise_asd_max.items()}
             )
+        if self.noise_rms_max is not None:
+            object.__setattr__(self, "noise_rms_max", v.positive("tune.noise_rms_max", self.noise_rms_max, limit="torque_rms"))
         object.__setattr__(self, "noise_weight", v.nonnegative("tune.noise_weight", self.noise_weight, limit="weight"))
         t = self.tracking_error_max
         if t is not None and t != "reference":

@@ -42,6 +42,10 @@ class Tolerances:
         fraction of the margin, which covers the curvature between grid points.
     alpha_noise : float
         Convex alpha path: noise cones are tightened by this fraction.
+    quadrature : float
+        NLP: ``noise_rms_max`` squared is tightened by this fraction, which
+        covers the error of its fixed quadrature (below 2e-7 on the paper's
+        stable designs, either model; verified by the report's adaptive integral).
     """
 
     grid_strict: float = 1e-6
@@ -52,6 +56,7 @@ class Tolerances:
     at_bound: float = 1e-6
     alpha_margin: float = 1e-5
     alpha_noise: float = 1e-7
+    quadrature: float = 1e-6
 
     @property
     def reference_db(self) -> float:

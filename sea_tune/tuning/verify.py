@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import loop_noise_rms
 from ..analysis.sampled import SampledLoop, make_expansion
+from ..design.rules import closed_loop
 from ..exact.interval import arb_of, certify_nonnegative
 from ..exact.passivity import is_hurwitz, nonnegative_on_interval
 from ..exact.poly import Poly, peval, psub
@@ -106,8 +108,23 @@ def check_all(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     cl = r.controller.closed_loop(r.problem.plant, gains, exact=True)
     stable = is_hurwitz(cl.h_den)
     xp = x_polys(cl, r.controller.sensors)
-    checks = [verify(c, xp) for c in r.constraints if c.name != "bandwidth_eq"]
+    checks = [verify_integral(c, r, gains) if c.integral else verify(c, xp) for c in r.constraints if c.name != "bandwidth_eq"]
     return checks, stable
+
+
+def verify_integral(con: Constraint, r: Resolved, gains: Gains, loop: Any = None) -> Check:
+    """``noise_rms``: the total RMS noise of the report (its adaptive integral, not the NLP's fixed nodes) against the bound.
+
+    ``loop`` is the nominal loop on the problem's model, built here if not
+    given. Not a proof: a numerical integral to about 1e-9 relative, far
+    inside the NLP's margin :attr:`~sea_tune.tuning.tolerances.Tolerances.quadrature`.
+    """
+    if loop is None:
+        loop = closed_loop(r.controller, r.problem, gains)  # the float loop of either model
+    sig = {s: r.problem.sensors.sigma(s) for s in loop.T}
+    total = math.sqrt(sum(x * x for x in loop_noise_rms(loop, r.problem.analysis.noise_band_hz, sig).values()))
+    bound = math.sqrt(con.c)
+    return Check(con.name, bool(total <= bound), 1.0 - total / bound, ())
 
 
 # ------------------------------------------------------------ sampled loop
@@ -126,10 +143,11 @@ def _check_sampled(r: Resolved, gains: Gains, *, prove: bool = True) -> tuple[li
     loops = [SampledLoop(r.controller, sc.problem, gains) for sc in r.scenarios]
     stable = all(lp.stable for lp in loops)
     ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
-    cons = [c for c in r.constraints if c.name != "bandwidth_eq"]
+    cons = [c for c in r.constraints if c.name != "bandwidth_eq" and not c.integral]
     targets = {c.name: (loops if c.every_scenario else loops[:1]) for c in cons}
     screens = {c.name: [_screen(c, lp, ref) for lp in targets[c.name]] for c in cons}
     checks = [_merge(c.name, screens[c.name]) for c in cons]
+    checks += [verify_integral(c, r, gains, loops[0]) for c in r.constraints if c.integral]
     if r.spec.delay_margin_ms is not None:
         checks.append(_delay_margin(r, loops[0]))
     if not prove or not stable or not all(c.ok for c in checks):

@@ -11,7 +11,7 @@ from __future__ import annotations
 from ...errors import ParameterError
 from ..formulation import Resolved
 from .base import Backend, BackendResult, Session
-from .clarabel import ClarabelAlpha, ClarabelCpidOuter
+from .clarabel import ClarabelAlpha, ClarabelCpidOuter, poses_everything
 from .ipopt import IpoptNLP
 
 #: Every backend by name.
@@ -40,6 +40,11 @@ def choose(r: Resolved) -> list[Backend]:
         return standalone[:1] or [b for b in applicable if b.method == "nlp"][:1]
     family = [b for b in applicable if b.method == method]
     if not family:
+        if method == "convex" and not poses_everything(r):
+            raise ParameterError(
+                'tune.method = "convex" poses neither tune.noise_weight nor tune.noise_rms_max; use method "nlp" '
+                'or "auto", or drop them'
+            )
         if method == "convex" and r.model != "ideal":
             raise ParameterError(
                 'tune.method = "convex" applies to the ideal model only (on the sampled loop passivity is not '

@@ -158,10 +158,15 @@ class ClarabelAlpha(Backend):
 
     def applies(self, r: Resolved) -> bool:
         # on the sampled loop the characteristic polynomial depends on alpha: not convex
-        return r.model == "ideal" and isinstance(r.controller, Addon) and r.free == ["alpha"]
+        return r.model == "ideal" and isinstance(r.controller, Addon) and r.free == ["alpha"] and poses_everything(r)
 
     def session(self, r: Resolved, start: Mapping[str, float] | None = None) -> Session:
         return _AlphaSession(self, r)
+
+
+def poses_everything(r: Resolved) -> bool:
+    """Whether the convex formulations pose all of ``r``: they have no noise penalty and no RMS bound."""
+    return r.spec.noise_weight == 0 and not any(c.integral for c in r.constraints)
 
 
 def _back_off(alpha: float, a: list[Any], b: list[Any], lo: float) -> float:
@@ -363,7 +368,7 @@ class ClarabelCpidOuter(Backend):
     STATUS_MAP = CVXPY_STATUS
 
     def applies(self, r: Resolved) -> bool:
-        return r.model == "ideal" and r.controller.name == "cpid"
+        return r.model == "ideal" and r.controller.name == "cpid" and poses_everything(r)
 
     def session(self, r: Resolved, start: Mapping[str, float] | None = None) -> Session:
         if start is None:

@@ -15,10 +15,13 @@ For a well-scaled problem:
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
+import time
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-import time
 from typing import Any
 
 import numpy as np
@@ -77,6 +80,9 @@ class GridState:
     used: dict[str, int]
     lbg: np.ndarray
     ubg: np.ndarray
+
+    def copy(self) -> GridState:
+        return GridState(self.p.copy(), dict(self.used), self.lbg.copy(), self.ubg.copy())
 
 
 @dataclass
@@ -139,8 +145,12 @@ class TunerNLP:
         # name -> (first row, lower, upper) of each block of `size` rows: one block per scenario the
         # constraint is evaluated in, and per side of the elastic problem's equality
         self._rows: dict[str, list[tuple[int, float, float]]] = {}
-        params: list[Any] = []
-        p0: list[float] = []
+        # every constraint's bound c, and the noise weight, are parameters too: one NLP serves a sweep of
+        # budgets (build_nlp's cache), with the same floating-point graph as a fresh build
+        cpar = ca.SX.sym("c", len(self.constraints))
+        wpar = ca.SX.sym("noise_weight")
+        params: list[Any] = [cpar]
+        p0: list[float] = [float(con.c) for con in self.constraints]
         groups: list[Any] = []
         self.group_names: list[str] = []
         lbg: list[float] = []
@@ -148,7 +158,11 @@ class TunerNLP:
         slack = ca.SX.sym("slack", len(self.constraints)) if elastic else None
         self.constant: list[str] = []
         for gi, con in enumerate(self.constraints):
-            if not con.point:
+            if con.integral:  # noise_rms: one row, the total noise PSD on fixed quadrature nodes
+                sig = {sn: r.problem.sensors.sigma(sn) for sn in r.controller.sensors}
+                total = sum(terms.mean_asd2(sn, sig[sn], r.rms_hz, r.rms_w) for sn in r.controller.sensors)
+                expr, lo, hi = total / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.quadrature
+            elif not con.point:
                 g = np.asarray(grids[con.name], float)
                 data = terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])]))
                 size, width = data.shape
@@ -159,24 +173,26 @@ class TunerNLP:
                 a, b, zn2 = terms.at(con, xh)
             else:
                 a, b, zn2 = terms.at(con, ca.DM(terms.point_data(np.array([con.lo_hz]))))
-            if con.passivity_like:
-                expr = (a - con.c * b) / ca.sqrt(zn2 * b)
+            if con.integral:
+                pass
+            elif con.passivity_like:
+                expr = (a - cpar[gi] * b) / ca.sqrt(zn2 * b)
                 lo, hi = TOLERANCES.grid_strict, ca.inf
             else:
                 ratio = a / b
                 if con.sense == ">=":
-                    expr, lo, hi = ratio / con.c - 1.0, TOLERANCES.grid_strict, ca.inf
+                    expr, lo, hi = ratio / cpar[gi] - 1.0, TOLERANCES.grid_strict, ca.inf
                 else:
-                    expr, lo, hi = ratio / con.c - 1.0, -ca.inf, -TOLERANCES.grid_strict
+                    expr, lo, hi = ratio / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.grid_strict
             if con.name == "bandwidth_eq":
                 lo = hi = 0.0
             if self._is_constant(expr, y, bounds, params, p0):  # e.g. an add-on's H does not depend on alpha
                 self.constant.append(con.name)
                 continue
-            if con.lo_hz == 0.0 and not con.point and not con.passivity_like:
+            if con.lo_hz == 0.0 and not con.point and not con.passivity_like and not con.integral:
                 lim = terms.limit_at_zero(con)
                 if lim is not None:
-                    expr = ca.vertcat(expr, lim / con.c - 1.0)
+                    expr = ca.vertcat(expr, lim / cpar[gi] - 1.0)
             rows = self._rows.setdefault(con.name, [])
             nblk = len(terms.scen) if con.every_scenario and isinstance(terms, _SampledTerms) else 1
             size_c = self._slots[con.name][2] if con.name in self._slots else 0
@@ -204,7 +220,9 @@ class TunerNLP:
         f = terms.objective(np.asarray(r.objective_hz, float), r.objective_w)
         if r.spec.noise_weight > 0 and not elastic:  # the parts of formulation.objective_parts, on the same nodes
             for s, (sigma, ref) in r.noise_ref.items():
-                f = f + r.spec.noise_weight * terms.mean_asd2(s, sigma, r.penalty_hz, r.penalty_w) / ref
+                f = f + wpar * terms.mean_asd2(s, sigma, r.penalty_hz, r.penalty_w) / ref
+        params.append(wpar)
+        p0.append(float(r.spec.noise_weight))
         if elastic:
             f = ca.sum1(slack)
             y = ca.vertcat(y, slack)
@@ -240,6 +258,23 @@ class TunerNLP:
         self.solver = ca.nlpsol("sea_tune", "ipopt", {"x": y, "f": f, "g": g, "p": pv}, opts)
         self.g_fun = ca.Function("g", [y, pv], [g])
         self.f_fun = ca.Function("f", [y, pv], [f])
+
+    def _pack(self, r: Resolved, grids: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The parameter vector of ``r`` on ``grids``: the bounds, each banded constraint's slots, the noise weight."""
+        p: list[float] = [float(con.c) for con in r.constraints]
+        for con in r.constraints:
+            if con.name in self._slots:
+                g = np.asarray(grids[con.name], float)
+                p += list(self._terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])])).flatten(order="F"))
+        p.append(float(r.spec.noise_weight))
+        return np.array(p, float)
+
+    def rebind(self, r: Resolved, grids: Mapping[str, np.ndarray]) -> TunerNLP:
+        """This NLP for another resolved problem of the same structure (:func:`structure_key`): its own parameters."""
+        out = copy.copy(self)
+        out.p = self._pack(r, grids)
+        out.constraints = list(r.constraints)
+        return out
 
     def state(self) -> GridState:
         """A fresh copy of the grid parameters as built (each trajectory refines its own)."""
@@ -307,9 +342,55 @@ class TunerNLP:
         )
 
 
+def _digest(x: Any) -> Any:
+    """``x`` for :func:`structure_key`: arrays by their bytes (their repr elides), containers item by item."""
+    if isinstance(x, np.ndarray):
+        return ("array", x.dtype.str, x.shape, hashlib.sha256(np.ascontiguousarray(x).tobytes()).hexdigest())
+    if isinstance(x, Mapping):
+        return tuple((k, _digest(v)) for k, v in sorted(x.items(), key=lambda kv: str(kv[0])))
+    if isinstance(x, (list, tuple)):
+        return tuple(_digest(v) for v in x)
+    return repr(x)
+
+
+def structure_key(r: Resolved, grids: Mapping[str, np.ndarray], elastic: bool) -> str:
+    """What the NLP's graph depends on: everything in ``r`` but the constraints' bounds, the noise weight and the starts.
+
+    Two resolved problems with the same key have the same NLP up to its
+    parameters (:meth:`TunerNLP.rebind`): a front's points differ only in
+    the swept bound.
+    """
+    cons = [(c.name, c.a, c.b, c.sense, c.lo_hz, c.hi_hz, c.passivity_like, c.extra_a, c.extra_b, c.every_scenario, c.integral)
+            for c in r.constraints]
+    parts = (elastic, r.controller.name, repr(r.problem), [repr(sc.problem) for sc in r.scenarios], r.free, r.fixed, r.bounds,
+             r.omega0, repr(r.reference_gains), repr(r.tracking_gains), cons, {k: np.asarray(g).size for k, g in grids.items()},
+             r.objective_hz, r.objective_w, r.spec.noise_weight > 0, r.penalty_hz, r.penalty_w, r.noise_ref, r.rms_hz, r.rms_w)
+    return hashlib.sha256(repr(_digest(parts)).encode()).hexdigest()
+
+
+#: NLPs kept per process, most recently used last (a front's points share one)
+_NLP_CACHE: OrderedDict[str, TunerNLP] = OrderedDict()
+NLP_CACHE_SIZE = 8
+
+
 def build_nlp(r: Resolved, grids: Mapping[str, np.ndarray], *, elastic: bool = False) -> TunerNLP:
-    """The NLP of a resolved problem on ``grids`` (the elastic one to explain infeasibility)."""
-    return TunerNLP(r, grids, elastic=elastic)
+    """The NLP of a resolved problem on ``grids`` (the elastic one to explain infeasibility).
+
+    Built once per :func:`structure_key` and process; a later problem of the
+    same structure gets the cached NLP rebound to its own parameters (the
+    same graph and arithmetic as a fresh build, so results do not depend
+    on what ran before in the process).
+    """
+    key = structure_key(r, grids, elastic)
+    hit = _NLP_CACHE.get(key)
+    if hit is not None:
+        _NLP_CACHE.move_to_end(key)
+        return hit.rebind(r, grids)
+    nlp = TunerNLP(r, grids, elastic=elastic)
+    _NLP_CACHE[key] = nlp
+    while len(_NLP_CACHE) > NLP_CACHE_SIZE:
+        _NLP_CACHE.popitem(last=False)
+    return nlp
 
 
 class _PolyTerms:
@@ -585,9 +666,17 @@ class _IpoptSession(Session):
 
     def start(self, grids: Mapping[str, np.ndarray]) -> BackendResult:
         tb = time.perf_counter()
-        nlp = build_nlp(self.r, grids)
+        # a warm start's cuts fill spare slots of the NLP on the plain grids (one cached NLP for a sweep)
+        plain = initial_grids(self.r, warm=False)
+        extra = {n: np.setdiff1d(g, plain[n]) for n, g in grids.items()}
+        fits = all(e.size <= GRID_SLOTS // 2 for e in extra.values())
+        nlp = build_nlp(self.r, plain if fits else grids)
         build = time.perf_counter() - tb
         base = nlp.state()
+        if fits:
+            for n, e in extra.items():
+                if e.size:
+                    nlp.add_points(base, n, e)
         sols = [nlp.solve(x0, None, base) for x0 in self.starts]
         sols = self._restore(grids, nlp, base, sols)
         self.info["iterations"] += sum(s.iterations for s in sols)
@@ -603,7 +692,7 @@ class _IpoptSession(Session):
             if same is not None:
                 same.starts.append(i)
                 continue
-            self.trajs.append(_Trajectory(nlp, nlp.state(), self.starts[i], sols[i].x, sols[i].lam_g, sols[i].f, [i]))
+            self.trajs.append(_Trajectory(nlp, base.copy(), self.starts[i], sols[i].x, sols[i].lam_g, sols[i].f, [i]))
         self.info["distinct_optima"] = len(self.trajs)
         rinfo["grid_objectives"] = [t.f for t in self.trajs]
         cands = tuple(values_from_log(self.r, t.x) for t in self.trajs)
@@ -730,8 +819,8 @@ class IpoptNLP(Backend):
         msg = "infeasible: these targets conflict and cannot all be met: " + "; ".join(parts) + "."
         if at_bounds:
             msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
-        msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db "
-                "or tune.tracking_error_max, or free more gains.")
+        msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
+                "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
         return Status.INFEASIBLE, msg
 def _achieved(name: str, rep: ControllerReport | None, slack: float) -> str:
     """How far the least-violating design is from one target, in words."""
@@ -744,6 +833,8 @@ def _achieved(name: str, rep: ControllerReport | None, slack: float) -> str:
             s = name.split(":", 1)[1]
             if s in rep.noise_asd_peak:
                 return f"the closest design has {rep.noise_asd_peak[s]['asd']:.4g} N m"
+        if name == "noise_rms":
+            return f"the closest design has {math.sqrt(sum(x * x for x in rep.noise_rms.values())):.4g} N m RMS"
         if name == "passivity":
             return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
     return f"missed by {100 * slack:.3g} % of the bound"
