@@ -201,3 +201,16 @@ def test_a_bound_the_convex_answer_meets_keeps_the_exact_answer():
     assert res.objective == base.objective
     assert _total(res) <= 1.001 * _total(base)
     assert "noise_rms" not in res.binding
+
+
+def test_a_split_multistart_is_the_whole_one():
+    """The better certified of the two halves of the starts (start_part) is the whole multi-start's answer."""
+    prob = st.default_problem().ideal()
+    whole = solve(prob, "pd")
+    halves = [solve(prob, "pd", start_part=(k, 2)) for k in range(2)]
+    assert sum(h.solver["starts"] for h in halves) == whole.solver["starts"]
+    best = min((h for h in halves if h.status == Status.OPTIMAL), key=lambda h: h.objective)
+    assert best.objective == whole.objective and best.gains.as_dict() == whole.gains.as_dict()
+    for bad in [(2, 2), (-1, 2), (0, 0), [0, 2], (0.0, 2)]:
+        with pytest.raises(ParameterError, match="start_part"):
+            solve(prob, "pd", start_part=bad)

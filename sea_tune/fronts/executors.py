@@ -40,8 +40,12 @@ class SerialExecutor(cf.Executor):
 
 
 def _warm_worker() -> None:
-    """Process-pool initialiser: load the tuner once per worker, not inside the first timed task."""
+    """Process-pool initialiser: load the tuner once per worker, not inside the first task."""
     import sea_tune.tuning.solve  # noqa: F401
+
+
+def _ready() -> None:
+    """A no-op task: submitting one per worker starts them all at once, while the caller still plans."""
 
 
 @contextmanager
@@ -78,6 +82,8 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
 
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                       initializer=_warm_worker)
+        for _ in range(workers):  # the pool spawns on demand: start every worker now, beside the preflight
+            pool.submit(_ready)
         try:
             yield pool
         except BaseException:

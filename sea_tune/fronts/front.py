@@ -28,7 +28,8 @@ and its penalty is the noise PSD averaged over log-frequency, not the RMS.
 **Schedule.** The points are ordered from the tightest bound to the loosest
 and cut into ``FrontSpec.chains`` chains (a fixed number, whatever the
 executor). Each chain runs from its loosest bound to its tightest: its
-first point is solved cold and from the loud anchor, the better kept, and
+first point is solved cold and from the loud anchor, the better kept (the
+loosest of all, which the loud anchor meets, from the anchor alone), and
 each next one starts from the point before (that one start only). Then
 every point that a certified design known to meet its bound beats (a
 tighter point's; on a noise path any design within its budgets), or that
@@ -423,7 +424,8 @@ def solve_task(arg: Mapping[str, Any]) -> dict[str, Any]:
 
     try:
         spec = arg["spec"]
-        res = solve(arg["problem"], arg["controller"], spec, warm_start=arg.get("warm"), warm_cuts=arg.get("warm_cuts"))
+        res = solve(arg["problem"], arg["controller"], spec, warm_start=arg.get("warm"), warm_cuts=arg.get("warm_cuts"),
+                    start_part=arg.get("start_part"))
         if res.status != Status.OPTIMAL and spec.method == "auto" and res.solver.get("method", "").startswith("convex"):
             # the convex alpha path can stall on a tight noise budget that the NLP certifies: try it
             again = solve(arg["problem"], arg["controller"], replace(spec, method="nlp"), warm_start=arg.get("warm"))
@@ -723,17 +725,25 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
     ex = executor or SerialExecutor()
     for sw in sweeps:
         sw.grid = []  # a plan may be run twice
-    count = _Progress(progress, sum(len(sw.anchors) + len(REFERENCES) + points + (min(fs.chains, points) if "loud" in sw.anchors else 0) for sw in sweeps))
+    count = _Progress(progress, sum(len(sw.anchors) * ANCHOR_PARTS + len(REFERENCES) + points + (min(fs.chains, points) - 1 if "loud" in sw.anchors else 0) for sw in sweeps))
 
     # wave 1: anchors and reference designs
     tasks = []
     for sw in sweeps:
         c = sw.ctrl.name
         for role, sp in sw.anchors.items():
-            tasks.append(_solve(f"{c}/{role}", prob, c, sp, ()))
+            # the anchors are the sweep's most expensive cold solves, and everything after waits for them:
+            # each is split into ANCHOR_PARTS halves of its starts (the better certified half is the solve)
+            for part in range(ANCHOR_PARTS):
+                tasks.append(Task(f"{c}/{role}#{part}", solve_task, _const({"problem": prob, "controller": c, "spec": sp,
+                                                                             "warm": None, "start_part": (part, ANCHOR_PARTS)})))
         for which in REFERENCES:
             tasks.append(Task(f"{c}/ref:{which}", design_task, _const({"problem": prob, "controller": c, "spec": base, "which": which})))
     first = run_graph(ex, tasks, count.step)
+    for sw in sweeps:
+        for role in sw.anchors:
+            key = f"{sw.ctrl.name}/{role}"
+            first[key] = min((first.pop(f"{key}#{part}") for part in range(ANCHOR_PARTS)), key=_rank)
 
     # wave 2: the chains, each from its loosest bound to its tightest
     tasks = []
@@ -754,9 +764,15 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
                     steps.append((key,))
                 elif _gains_of(loud) is not None:
                     # a chain's head: from the loud anchor (one start: it continues the loosest bounds' branch
-                    # down, where a cold solve can settle in another basin) and cold, the better kept
+                    # down, where a cold solve can settle in another basin) and cold, the better kept; the
+                    # loosest bound of all only from the loud anchor, whose cold solve that was (its own
+                    # metric is within that bound, so the bound does not bind there)
                     warm = replace(sp, multistart=min(fs.warm_multistart, sp.multistart))
-                    tasks.append(Task(key, solve_task, _const({"problem": prob, "controller": c, "spec": warm, "warm": _gains_of(loud)})))
+                    tasks.append(Task(key, solve_task, _const({"problem": prob, "controller": c, "spec": warm, "warm": _gains_of(loud),
+                                                               "warm_cuts": _cuts_of(loud)})))
+                    if k == len(sw.grid) - 1 and _loud_within(loud, ax.swept, sw.grid[k][0]):
+                        steps.append((key,))
+                        continue
                     tasks.append(Task(key + "/cold", solve_task, _const({"problem": prob, "controller": c, "spec": sp, "warm": None})))
                     steps.append((key, key + "/cold"))
                 else:  # another chain's head: cold, with the spec's multistart
@@ -816,11 +832,19 @@ def _within(rec: Any, swept: Metric, eps: float) -> bool:
     return m is not None and m.get(swept.name, math.inf) <= eps / (1 + BUDGET_RTOL)
 
 
+def _loud_within(loud: Any, swept: Metric, eps: float) -> bool:
+    """The loud anchor meets the loosest bound of a noise sweep (always, by the grid's construction)."""
+    return swept.kind in ("noise_rms", "noise_asd_peak") and _within(loud, swept, eps)
+
+
 def _rank(rec: Any) -> tuple[bool, float]:
     """Order of records: certified first, then by objective."""
     f = _objective(rec)
     return (f is None, 0.0 if f is None else f)
 
+
+#: an anchor's starts are split over this many tasks (a fixed number: the front does not depend on the executor)
+ANCHOR_PARTS = 2
 
 #: a point is re-solved when a design known to meet its bound is better by more than this (dB): smaller
 #: differences are one design found to the solver's accuracy, and re-solving them buys nothing

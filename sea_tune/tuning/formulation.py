@@ -234,6 +234,8 @@ class Resolved:
     rms_w: np.ndarray | None = None
     #: ``start`` is a warm start (a neighbouring solution), not the reference design
     warm_started: bool = False
+    #: ``(k, m)``: solve from every m-th start point only, from the k-th (one part of a split multi-start)
+    start_part: tuple[int, int] | None = None
     #: grid cuts the warm start's own solve needed (Hz, by constraint), added to the initial grids
     warm_cuts: dict[str, np.ndarray] = field(default_factory=dict)
     #: what a backend computed that its infeasibility diagnosis can reuse (not part of the problem)

@@ -45,6 +45,7 @@ def solve(
     bandwidth_hz: float | None = None,
     warm_start: TuneResult | Mapping[str, float] | None = None,
     warm_cuts: Mapping[str, Sequence[float]] | None = None,
+    start_part: tuple[int, int] | None = None,
 ) -> TuneResult:
     """Tune a controller's gains by optimisation and certify the answer exactly.
 
@@ -68,6 +69,12 @@ def solve(
         cutting planes a neighbouring solve needed (its ``solver["cuts_hz"]``),
         so that a continuation does not find them again. A TuneResult given
         as ``warm_start`` brings its own.
+    start_part : (int, int), optional
+        ``(k, m)``: the NLP solves from every m-th of its start points only,
+        from the k-th. The better certified of the m parts is the answer of
+        the whole multi-start (each start's local optimum is refined on its
+        own grid, and one that is pruned cannot beat the answer), so a
+        front splits its most expensive solves over workers this way.
 
     Returns
     -------
@@ -86,6 +93,11 @@ def solve(
         _apply_warm_start(r, warm_start)
         if warm_cuts is None and isinstance(warm_start, TuneResult):
             warm_cuts = (warm_start.solver or {}).get("cuts_hz")
+    if start_part is not None:
+        ok = isinstance(start_part, tuple) and len(start_part) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in start_part)
+        if not ok or not 0 <= start_part[0] < start_part[1]:
+            raise ParameterError(f"start_part must be (k, m) with whole numbers 0 <= k < m, got {start_part!r}")
+        r.start_part = start_part
     if warm_cuts is not None:
         if not isinstance(warm_cuts, Mapping):
             raise ParameterError(f"warm_cuts must be a dict {{constraint: [Hz, ...]}}, got {type(warm_cuts).__name__}")

@@ -650,6 +650,9 @@ class _IpoptSession(Session):
     def __init__(self, r: Resolved, start: Mapping[str, float] | None) -> None:
         self.r = r
         self.starts = start_points(r, r.spec.multistart)
+        if r.start_part is not None:
+            k, m = r.start_part
+            self.starts = self.starts[k::m]
         self.trajs: list[_Trajectory] = []
         self.info = {"method": "nlp (CasADi + IPOPT)", "starts": len(self.starts), "iterations": 0, "constant": []}
 
@@ -778,7 +781,7 @@ class IpoptNLP(Backend):
         """Explain infeasibility: minimise the total violation with one slack per constraint."""
         best = None
         cached = r.artefacts.get("ipopt.phase1")
-        if cached is not None and len(cached[1]) == len(start_points(r, r.spec.multistart)):
+        if cached is not None and r.start_part is None and len(cached[1]) == len(start_points(r, r.spec.multistart)):
             # the session's phase-1 solves, from every one of its starts on the same grid
             el, sols = cached
             best = min((s for s in sols if s.status == Status.OPTIMAL), key=lambda s: s.f, default=None)
