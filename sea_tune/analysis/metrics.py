@@ -15,6 +15,7 @@ from ..exact.roots import normalised, positive_real_roots, ratio_extrema, x_scal
 from ..units import TWO_PI
 from .loops import Rational
 from .sampled import SampledLoop
+from .search import zoom_argmax, zoom_first
 
 
 def bandwidth(h: Rational) -> float:
@@ -165,7 +166,7 @@ def _grid_hz(f_max_hz: float, n: int = 4000) -> np.ndarray:
 def bandwidth_numeric(h: Any, f_max_hz: float) -> float:
     """First frequency (rad/s) below ``f_max_hz`` where ``|H|`` falls below ``|H(0)|/sqrt 2``; inf if none.
 
-    A dense log grid finds the first crossing, bisection polishes it to 1e-12 relative.
+    A dense log grid finds the first crossing, zoomed grids (:func:`~.search.zoom_first`) polish it to 1e-12 relative.
     """
     h0 = abs(h.dc_gain)
     if not math.isfinite(h0) or h0 == 0.0:
@@ -176,32 +177,19 @@ def bandwidth_numeric(h: Any, f_max_hz: float) -> float:
     if below.size == 0:
         return math.inf
     i = int(below[0])
-    a, b = (f[i - 1] if i > 0 else 0.0), f[i]
-    while b - a > 1e-12 * b:
-        m = 0.5 * (a + b)
-        a, b = (m, b) if float(h.mag(TWO_PI * m)) >= thr else (a, m)
+    a, b = zoom_first(lambda x: h.mag(TWO_PI * x) < thr, (f[i - 1] if i > 0 else 0.0), f[i])
     return TWO_PI * 0.5 * (a + b)
 
 
 def peak_numeric(h: Any, f_max_hz: float) -> tuple[float, float]:
-    """Maximum of ``|H(jw)|`` on ``[0, f_max_hz)`` and where (rad/s): dense grid, then golden-section refinement."""
+    """Maximum of ``|H(jw)|`` on ``[0, f_max_hz)`` and where (rad/s): dense grid, then zoomed grids (:func:`~.search.zoom_argmax`)."""
     f = np.concatenate([[0.0], _grid_hz(f_max_hz)])
     mags = h.mag(TWO_PI * f)
     i = int(np.argmax(mags))
     if i == 0:
         return float(mags[0]), 0.0
-    a, b = f[i - 1], f[min(i + 1, f.size - 1)]
-    gr = (math.sqrt(5) - 1) / 2
-    c, d = b - gr * (b - a), a + gr * (b - a)
-    for _ in range(80):
-        if float(h.mag(TWO_PI * c)) > float(h.mag(TWO_PI * d)):
-            b, d = d, c
-            c = b - gr * (b - a)
-        else:
-            a, c = c, d
-            d = a + gr * (b - a)
-    x = 0.5 * (a + b)
-    best = max((float(h.mag(TWO_PI * x)), x), (float(mags[i]), f[i]))
+    x, v = zoom_argmax(lambda fx: h.mag(TWO_PI * fx), f[i - 1], f[min(i + 1, f.size - 1)])
+    best = max((v, x), (float(mags[i]), f[i]))
     return best[0], TWO_PI * best[1]
 
 

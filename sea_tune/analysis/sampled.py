@@ -59,6 +59,7 @@ from ..model.plant import Plant
 from ..model.problem import Problem
 from ..units import TWO_PI
 from .margins import Margins, margins_from_loop
+from .search import zoom_first
 
 __all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledPort", "SampledResponse", "schur_stable", "zoh_plant"]
 
@@ -508,21 +509,15 @@ class SampledLoop:
         return best
 
     def first_nonpassive_hz(self, above_hz: float) -> float | None:
-        """First frequency in ``(above_hz, Nyquist)`` where ``Re Z < 0`` (dense grid, then bisection); None if none."""
+        """First frequency in ``(above_hz, Nyquist)`` where ``Re Z < 0`` (dense grid, then zoomed grids); None if none."""
         f = np.linspace(above_hz, self.valid_below_hz, 4001)[1:-1]
         re = self.Z(TWO_PI * f).real
         neg = np.nonzero(re < 0)[0]
         if neg.size == 0:
             return None
         i = int(neg[0])
-        a, b = (f[i - 1] if i > 0 else above_hz), f[i]
-        for _ in range(60):
-            mid = 0.5 * (a + b)
-            if self.Z(TWO_PI * np.array([mid])).real[0] < 0:
-                b = mid
-            else:
-                a = mid
-        return float(b)
+        _, b = zoom_first(lambda x: self.Z(TWO_PI * x).real < 0, (f[i - 1] if i > 0 else above_hz), f[i], rtol=1e-15)
+        return b
 
     def _exact_fractions_at_dc(self, which: str) -> tuple[Any, Any]:
         """Numerator and denominator of ``which`` at DC, exact rationals (z = 1, s = 0, hold 1)."""
