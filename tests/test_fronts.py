@@ -1,16 +1,15 @@
 """Trade-off fronts: certified, non-dominated, behind them the paper's tunings, and as good as a cold solve.
 
-The 20-point fronts of the ideal model are computed once (a module-scoped
-fixture, on a pool of two processes) and shared by the tests. On the
-implementation model a tuning takes 10 s or more, so the suite checks a
-2-point front there; ``benchmarks/bench_fronts.py --acceptance`` checks the
-20-point implementation fronts by the same rules (figures in
-``benchmarks/README.md``). The executor tests use a 4-point ideal front.
+The 20-point fronts of the ideal model and of the default (implementation)
+model are computed once each (module-scoped fixtures, on a pool of two
+processes; about 15 s and 130 s) and shared by the tests. The executor tests
+use a 4-point ideal front.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
@@ -42,6 +41,45 @@ def pool():
 def fronts(pool):
     """The 20-point noise_rms / impedance_db fronts of the three controllers on the ideal model."""
     return "ideal", front(_problem("ideal"), CONTROLLERS, "noise_rms", "impedance_db", 20, executor=pool)
+
+
+@pytest.fixture(scope="module")
+def implementation_fronts(pool):
+    """The 20-point noise_rms / impedance_db fronts of the three controllers on the default (implementation) model."""
+    return front(_problem("implementation"), CONTROLLERS, "noise_rms", "impedance_db", 20, executor=pool)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_implementation_model_fronts_are_certified_and_nondominated(implementation_fronts, controller):
+    """The issue's fronts on the default problem: 20 points, each certified on the sampled loop (proved passive on its
+    band in every scenario), within its RMS bound and dominated by no other point."""
+    curve = implementation_fronts[controller]
+    assert implementation_fronts.model == "implementation" and len(curve.points) == 20
+    for p in curve.points:
+        assert p.status == Status.OPTIMAL and p.certified and p.passive, (controller, p.epsilon, p.message)
+        assert p.result.certificate.band_hz[1] > 0 and not p.dominated
+        assert p.bound == {"noise_rms_max": p.epsilon} and p.x <= p.epsilon
+    assert len(curve.nondominated()) == 20
+
+
+@pytest.mark.parametrize("controller", ["pd-dob", "fsft-af"])
+def test_implementation_model_paper_tunings_are_outside_the_fronts_spec(implementation_fronts, controller):
+    """On the sampled loop the paper's analytic add-on tunings are not designs the front could contain: far off the
+    30 Hz bandwidth and not passive with one more sample of delay (the tuner's default scenario). So they may lie
+    ahead of the front; the tuner's reference (the rule retargeted on the sampled loop) is its loud end instead."""
+    from sea_tune.design.rules import analytic_gains, closed_loop
+    from sea_tune.model.controllers import get_controller
+
+    prob = _problem("implementation")
+    curve = implementation_fronts[controller]
+    analytic = next(r for r in curve.references if "analytic" in r.label)
+    assert analytic.metrics["bandwidth_hz"] > 1.5 * prob.target.bandwidth_hz
+    ctrl = get_controller(controller)
+    late = replace(prob, implementation=prob.implementation.with_delay(prob.implementation.delay_samples + 1))
+    assert not closed_loop(ctrl, late, analytic_gains(ctrl, prob)).passivity().passive
+    ref = next(r for r in curve.references if "reference" in r.label)
+    end = max((p for p in curve.points), key=lambda p: p.x)
+    assert end.x == pytest.approx(ref.metrics["noise_rms"], rel=1e-5) and end.y == pytest.approx(ref.metrics["impedance_db"], abs=1e-4)
 
 
 def test_implementation_model_front(pool):

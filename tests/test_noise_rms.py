@@ -23,7 +23,7 @@ from sea_tune.errors import ParameterError
 from sea_tune.model.controllers import get_controller
 from sea_tune.status import Status
 from sea_tune.tuning.backends import choose
-from sea_tune.tuning.backends.ipopt import TunerNLP, _NLP_CACHE, build_nlp, structure_key
+from sea_tune.tuning.backends.ipopt import TunerNLP, build_nlp, nlp_cache, structure_key
 from sea_tune.tuning.formulation import initial_grids, resolve
 from sea_tune.tuning.solve import solve
 from sea_tune.tuning.spec import TuneSpec
@@ -94,13 +94,15 @@ def test_the_bound_binds_and_holds_as_the_report_measures_it(ideal_cpid):
     assert base.status == Status.OPTIMAL
     eps = _total(base)
     lifted = {s: 1e3 for s in base.report.noise_rms}
-    res = solve(prob, "cpid", TuneSpec(noise_rms_max=eps, noise_asd_max=lifted))
+    # from the unbounded answer (which the NLP's 1e-6 margin puts just outside the bound): the landscape of the
+    # ideal cascaded PID has several branches, and cold starts need not find the one the unbounded answer is on
+    res = solve(prob, "cpid", TuneSpec(noise_rms_max=eps, noise_asd_max=lifted), warm_start=base)
     assert res.status == Status.OPTIMAL, res.message
     assert _total(res) <= eps
     assert _total(res) >= eps * (1 - 2 * TOLERANCES.quadrature)  # it binds: the NLP's margin, no more
     assert "noise_rms" in res.binding
-    assert res.objective <= base.objective + 1e-6  # the ASD budgets are lifted: only better
-    assert "total noise RMS" in res.message or "noise_rms" in " ".join(res.binding)
+    assert res.objective <= base.objective + 1e-4  # the ASD budgets are lifted: no worse, but for the margin
+    assert "the total noise RMS within its bound by adaptive numerical integration" in res.message
 
 
 def test_an_unattainable_bound_is_infeasible_and_says_how_close(ideal_cpid):
@@ -153,12 +155,15 @@ def test_a_rebound_nlp_is_a_fresh_build_bit_for_bit(model):
     g1, g2 = initial_grids(r1), initial_grids(r2)
     assert structure_key(r1, g1, False) == structure_key(r2, g2, False)
     assert structure_key(r1, g1, False) != structure_key(r1, g1, True)
-    _NLP_CACHE.clear()
+    nlp_cache().clear()
     first = build_nlp(r1, g1)
     again = build_nlp(r2, g2)
-    assert len(_NLP_CACHE) == 1 and again.solver is first.solver
+    assert len(nlp_cache()) == 1 and again.solver is first.solver
     fresh = TunerNLP(r2, g2)
     np.testing.assert_array_equal(again.p, fresh.p)
+    assert again.constant == fresh.constant and again.group_names == fresh.group_names
+    np.testing.assert_array_equal(again.lbg, fresh.lbg)
+    np.testing.assert_array_equal(again.ubg, fresh.ubg)
     np.testing.assert_array_equal(first.p, TunerNLP(r1, g1).p)
     assert not np.array_equal(first.p, again.p)  # the bounds differ, so do the parameters
     x0 = np.array([math.log(r2.start[n]) for n in r2.free])
@@ -166,6 +171,40 @@ def test_a_rebound_nlp_is_a_fresh_build_bit_for_bit(model):
     assert a.status == b.status and a.iterations == b.iterations
     np.testing.assert_array_equal(a.x, b.x)
     assert a.f == b.f
+
+
+@pytest.mark.parametrize("model", ["ideal", "implementation"])
+def test_a_lifted_bound_first_does_not_drop_the_constraint_later(model):
+    """A front's loud anchor lifts the resonance peak (c ~ 1e20, where ratio/c - 1 is -1 in floats): the cached
+    NLP must still pose the peak for the tight bounds rebound to it, as a fresh build does."""
+    prob = st.default_problem()
+    prob = prob.ideal() if model == "ideal" else prob
+    ctrl = get_controller("pd")
+    lifted = resolve(prob, ctrl, TuneSpec(resonance_peak_db=200.0))
+    tight = resolve(prob, ctrl, TuneSpec(resonance_peak_db=0.5))
+    g1, g2 = initial_grids(lifted), initial_grids(tight)
+    assert structure_key(lifted, g1, False) == structure_key(tight, g2, False)
+    nlp_cache().clear()
+    first = build_nlp(lifted, g1)
+    again = build_nlp(tight, g2)
+    fresh = TunerNLP(tight, g2)
+    assert "resonance_peak" not in again.constant and again.constant == fresh.constant == first.constant
+    np.testing.assert_array_equal(again.lbg, fresh.lbg)
+    x0 = np.array([math.log(tight.start[n]) for n in tight.free])
+    a, b = again.solve(x0), fresh.solve(x0)
+    np.testing.assert_array_equal(a.x, b.x)
+    res = solve(prob, "pd", TuneSpec(resonance_peak_db=0.5))  # through the cache, after the lifted build
+    assert res.status != Status.INFEASIBLE or "does not depend on the free gains" not in res.message
+
+
+def test_each_thread_has_its_own_nlp_cache():
+    import threading
+
+    seen = []
+    t = threading.Thread(target=lambda: seen.append(nlp_cache()))
+    t.start()
+    t.join()
+    assert seen[0] is not nlp_cache()
 
 
 def test_another_structure_is_another_nlp():
@@ -178,14 +217,21 @@ def test_warm_cuts_are_validated_and_carried(ideal_cpid):
     prob, base = ideal_cpid
     cuts = base.solver["cuts_hz"]
     assert isinstance(cuts, dict) and all(all(f > 0 for f in v) for v in cuts.values())
+    assert any(cuts.values())  # the answer needed cuts
     with pytest.raises(ParameterError, match="warm_cuts must be a dict"):
         solve(prob, "cpid", warm_start=base, warm_cuts=[1.0])
     with pytest.raises(ParameterError, match="warm_cuts.passivity"):
         solve(prob, "cpid", warm_start=base, warm_cuts={"passivity": [-1.0]})
-    # a continuation from the answer itself, with its cuts: the same answer, from one start
+    with pytest.raises(ParameterError, match="warm_cuts.passivity must be a list"):
+        solve(prob, "cpid", warm_start=base, warm_cuts={"passivity": 1.0})
+    with pytest.raises(ParameterError, match="warm_cuts: unknown constraint"):
+        solve(prob, "cpid", warm_start=base, warm_cuts={"passivty": [1.0]})
+    # a continuation from the answer itself, with its cuts in its first grid: the same answer, from one start
     again = solve(prob, "cpid", replace(TuneSpec(), multistart=1), warm_start=base)
     assert again.status == Status.OPTIMAL and again.solver["starts"] == 1
-    assert again.objective == pytest.approx(base.objective, abs=1e-6)
+    assert again.solver["rounds"][0]["grid_points"] == base.solver["rounds"][0]["grid_points"] + sum(map(len, cuts.values()))
+    # past half the spare slots its NLP is built on the whole grid, and its optimum may end a hair apart
+    assert again.objective == pytest.approx(base.objective, abs=1e-4)
 
 
 def test_a_bound_the_convex_answer_meets_keeps_the_exact_answer():

@@ -89,7 +89,8 @@ def _report(prog: str, kind: str, message: str, as_json: bool, **extra: Any) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sea-tune`` console script; returns the exit code."""
+    """Run the ``sea-tune`` command line (``argv``: default ``sys.argv[1:]``) and return the exit code
+    (:func:`console` is the installed script)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     with signals_handled():
         try:
@@ -109,9 +110,10 @@ def console() -> int:
     After the command, the cyclic garbage collector's final passes over the
     solve's object graph (exact polynomials, CasADi functions) would cost 0.1
     to 0.2 s of every call at interpreter exit; freezing the heap skips them.
-    Nothing is left unwritten: every file the commands write is closed and
-    renamed into place before they return, and reference-counted objects are
-    still finalised.
+    Every file the commands write is closed and renamed into place before
+    they return, and objects freed by reference counting are still
+    finalised at exit; garbage caught in reference cycles is not collected
+    (so nothing the commands rely on may wait for a cycle's finaliser).
     """
     code = main()
     gc.freeze()

@@ -428,7 +428,8 @@ def solve_task(arg: Mapping[str, Any]) -> dict[str, Any]:
                     start_part=arg.get("start_part"))
         if res.status != Status.OPTIMAL and spec.method == "auto" and res.solver.get("method", "").startswith("convex"):
             # the convex alpha path can stall on a tight noise budget that the NLP certifies: try it
-            again = solve(arg["problem"], arg["controller"], replace(spec, method="nlp"), warm_start=arg.get("warm"))
+            again = solve(arg["problem"], arg["controller"], replace(spec, method="nlp"), warm_start=arg.get("warm"),
+                          warm_cuts=arg.get("warm_cuts"), start_part=arg.get("start_part"))
             if again.status == Status.OPTIMAL:
                 res = replace(again, message=again.message + f" (the convex path ended {res.status}; solved with the NLP)")
         metrics = {}
@@ -552,6 +553,8 @@ class _Sweep:
     anchors: dict[str, TuneSpec] = field(default_factory=dict)
     # (epsilon, spec, bound) of each point, tightest first; filled once the anchors are in
     grid: list[tuple[float, TuneSpec, dict[str, Any]]] = field(default_factory=list)
+    # how many parts of its starts each anchor is solved in
+    parts: dict[str, int] = field(default_factory=dict)
 
 
 def _grid(sw: _Sweep, ax: _Axes, fs: FrontSpec, n: int, problem: Problem, got: Mapping[str, Any]) -> None:
@@ -725,7 +728,8 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
     ex = executor or SerialExecutor()
     for sw in sweeps:
         sw.grid = []  # a plan may be run twice
-    count = _Progress(progress, sum(len(sw.anchors) * ANCHOR_PARTS + len(REFERENCES) + points + (min(fs.chains, points) - 1 if "loud" in sw.anchors else 0) for sw in sweeps))
+    # the anchors' and references' tasks, and a first estimate of the chains' (set exactly once they are planned)
+    count = _Progress(progress, sum(len(sw.anchors) * ANCHOR_PARTS + len(REFERENCES) + points + min(fs.chains, points) for sw in sweeps))
 
     # wave 1: anchors and reference designs
     tasks = []
@@ -733,17 +737,19 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
         c = sw.ctrl.name
         for role, sp in sw.anchors.items():
             # the anchors are the sweep's most expensive cold solves, and everything after waits for them:
-            # each is split into ANCHOR_PARTS halves of its starts (the better certified half is the solve)
-            for part in range(ANCHOR_PARTS):
-                tasks.append(Task(f"{c}/{role}#{part}", solve_task, _const({"problem": prob, "controller": c, "spec": sp,
-                                                                             "warm": None, "start_part": (part, ANCHOR_PARTS)})))
+            # an NLP anchor is split into ANCHOR_PARTS parts of its starts (the better certified part is the solve)
+            parts = _anchor_parts(prob, sw.ctrl, sp)
+            sw.parts[role] = parts
+            for part in range(parts):
+                arg = {"problem": prob, "controller": c, "spec": sp, "warm": None, "start_part": (part, parts) if parts > 1 else None}
+                tasks.append(Task(f"{c}/{role}#{part}", solve_task, _const(arg)))
         for which in REFERENCES:
             tasks.append(Task(f"{c}/ref:{which}", design_task, _const({"problem": prob, "controller": c, "spec": base, "which": which})))
     first = run_graph(ex, tasks, count.step)
     for sw in sweeps:
         for role in sw.anchors:
             key = f"{sw.ctrl.name}/{role}"
-            first[key] = min((first.pop(f"{key}#{part}") for part in range(ANCHOR_PARTS)), key=_rank)
+            first[key] = min((first.pop(f"{key}#{part}") for part in range(sw.parts[role])), key=_rank)
 
     # wave 2: the chains, each from its loosest bound to its tightest
     tasks = []
@@ -778,6 +784,7 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
                 else:  # another chain's head: cold, with the spec's multistart
                     tasks.append(Task(key, solve_task, _const({"problem": prob, "controller": c, "spec": sp, "warm": None})))
                     steps.append((key,))
+    count.total = count.done + len(tasks)  # now known: the chains' tasks
     second = run_graph(ex, tasks, count.step)
 
     # the best record of each point so far, and whether a repair gave it
@@ -830,6 +837,17 @@ def _within(rec: Any, swept: Metric, eps: float) -> bool:
     """A certified design whose swept noise metric is within ``eps`` (with the path's margin)."""
     m = _metrics_of(rec)
     return m is not None and m.get(swept.name, math.inf) <= eps / (1 + BUDGET_RTOL)
+
+
+def _anchor_parts(prob: Problem, ctrl: Controller, spec: TuneSpec) -> int:
+    """ANCHOR_PARTS for an anchor the NLP solves; 1 for a convex one (it has no starts to split)."""
+    from ..tuning.backends import choose
+    from ..tuning.formulation import resolve
+
+    try:
+        return ANCHOR_PARTS if choose(resolve(prob, ctrl, spec))[0].method == "nlp" else 1
+    except SeaTuneError:  # the task itself reports it
+        return 1
 
 
 def _loud_within(loud: Any, swept: Metric, eps: float) -> bool:

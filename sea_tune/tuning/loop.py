@@ -87,6 +87,20 @@ def refine_grids(r: Resolved, grids: dict[str, np.ndarray], checks: list[Check])
     return refined
 
 
+def carried_cuts(r: Resolved, grids: Mapping[str, np.ndarray]) -> dict[str, list[float]]:
+    """The cuts (Hz, by constraint) an answer on ``grids`` passes on as a continuation's ``warm_cuts``: every
+    one its grid holds beyond the plain grid, inherited ones included.
+
+    Down a chain they accumulate; past half the NLP's spare slots a
+    continuation builds its NLP on the whole grid instead of filling slots
+    (slower, the same problem). Passing on only a capped subset was tried: on
+    the ideal cascaded PID's front it lost the quiet end's better branch
+    (0.64 dB became 1.49 dB at the same bound).
+    """
+    plain = initial_grids(r, warm=False)
+    return {n: np.setdiff1d(g, plain[n]).tolist() for n, g in grids.items() if n in plain}
+
+
 #: a trajectory whose grid optimum is not below the best certified objective by this much is not refined (dB)
 PRUNE_DB = 1e-9
 
@@ -139,8 +153,7 @@ def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None)
                 if best is None or f < best[0]:
                     best = (f, dict(cand), checks)
                     info["certified_round"] = cut
-                    plain = initial_grids(r, warm=False)  # what this answer's grid needed: a warm start's cuts
-                    info["cuts_hz"] = {n: np.setdiff1d(g, plain[n]).tolist() for n, g in grids.items() if n in plain}
+                    info["cuts_hz"] = carried_cuts(r, grids)
                 break
             rec["violated"] = violated
             const_bad = {c.name for c in checks if not c.ok and c.name in constant}

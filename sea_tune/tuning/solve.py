@@ -30,10 +30,11 @@ from ..model.controllers import Controller, get_controller
 from ..model.problem import Problem, load_problem
 from ..status import Status
 from .backends import choose
-from .formulation import Resolved, gains_at, objective_parts, objective_value, resolve
+from .formulation import Resolved, gains_at, objective_parts, objective_value, resolve, start_points
 from .loop import LoopResult, binding, run
 from .result import TuneResult
 from .spec import TuneSpec, spec_from_problem
+from .tolerances import TOLERANCES
 from .verify import Check, check_all, verify_integral
 
 
@@ -71,10 +72,12 @@ def solve(
         as ``warm_start`` brings its own.
     start_part : (int, int), optional
         ``(k, m)``: the NLP solves from every m-th of its start points only,
-        from the k-th. The better certified of the m parts is the answer of
-        the whole multi-start (each start's local optimum is refined on its
-        own grid, and one that is pruned cannot beat the answer), so a
-        front splits its most expensive solves over workers this way.
+        from the k-th; a front splits its most expensive solves over workers
+        this way. Each start's local optimum is refined on its own grid, and
+        one that is pruned cannot beat the answer, so the better certified of
+        the m parts is normally the whole multi-start's answer; they can
+        differ only where a refinement fails from its warm start and retries
+        cold, from the starts of its own part.
 
     Returns
     -------
@@ -97,10 +100,20 @@ def solve(
         ok = isinstance(start_part, tuple) and len(start_part) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in start_part)
         if not ok or not 0 <= start_part[0] < start_part[1]:
             raise ParameterError(f"start_part must be (k, m) with whole numbers 0 <= k < m, got {start_part!r}")
+        n = len(start_points(r, r.spec.multistart))
+        if start_part[0] >= n:
+            raise ParameterError(f"start_part {start_part!r} leaves none of the {n} start points; use fewer parts or more tune.multistart")
         r.start_part = start_part
     if warm_cuts is not None:
         if not isinstance(warm_cuts, Mapping):
             raise ParameterError(f"warm_cuts must be a dict {{constraint: [Hz, ...]}}, got {type(warm_cuts).__name__}")
+        banded = {c.name for c in r.constraints if not c.point and not c.integral}
+        unknown = sorted(set(map(str, warm_cuts)) - banded)
+        if unknown:
+            raise ParameterError(f"warm_cuts: unknown constraint(s) {unknown}; the banded constraints are {sorted(banded)}")
+        for k, fs in warm_cuts.items():
+            if isinstance(fs, (str, bytes)) or not isinstance(fs, (Sequence, np.ndarray)):
+                raise ParameterError(f"warm_cuts.{k} must be a list of frequencies in Hz, got {fs!r}")
         r.warm_cuts = {str(k): np.array([_v.positive(f"warm_cuts.{k}", f) for f in fs], float) for k, fs in warm_cuts.items()}
     chain = choose(r)
     relaxed = _relaxation_first(r) if sp.method == "auto" else None
@@ -144,7 +157,8 @@ def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
     if out0.status != Status.OPTIMAL or out0.values is None or out0.checks is None:
         return None
     extra = [verify_integral(c, r, gains_at(r, out0.values)) for c in integral]
-    if not all(c.ok for c in extra):
+    # with the NLP's margin, so that the numerical integral's own error cannot let a design a hair over through
+    if not all(c.ok and c.slack >= TOLERANCES.quadrature for c in extra):
         return None
     info = {**out0.info, "relaxation": "solved without tune.noise_rms_max, which its answer meets"}
     return replace(out0, checks=list(out0.checks) + extra, info=info), chain0
@@ -201,6 +215,10 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
             above = "" if cert.first_nonpassive_hz is None else f"; it stops holding at {cert.first_nonpassive_hz:.4g} Hz"
             passive = (f"passive on 0-{cert.band_hz[1]:g} Hz (proved{above})" if cert.passive
                        else "not passive (passivity not required)")
+        if any(c.integral for c in r.constraints):  # a numerical integral, not a proof: say so
+            verified = verified.replace("every constraint", "every constraint but the noise RMS", 1)
+            verified += ("; the total noise RMS within its bound by adaptive numerical integration "
+                         "(about 1e-9 relative; the NLP posed it with a 1e-6 margin)")
         msg = (
             f"{ctrl.name} tuned and certified: {verified}; {passive}; "
             f"binding: {', '.join(bind) or 'none'}. Reference: {r.reference_source}.{ref_note}"

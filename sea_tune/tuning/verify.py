@@ -124,7 +124,7 @@ def verify_integral(con: Constraint, r: Resolved, gains: Gains, loop: Any = None
     sig = {s: r.problem.sensors.sigma(s) for s in loop.T}
     total = math.sqrt(sum(x * x for x in loop_noise_rms(loop, r.problem.analysis.noise_band_hz, sig).values()))
     bound = math.sqrt(con.c)
-    return Check(con.name, bool(total <= bound), 1.0 - total / bound, ())
+    return Check(con.name, bool(total <= bound), 1.0 - total * total / con.c, ())  # normalised like the others: c is the bound squared
 
 
 # ------------------------------------------------------------ sampled loop

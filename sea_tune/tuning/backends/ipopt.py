@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
@@ -162,6 +163,7 @@ class TunerNLP:
                 sig = {sn: r.problem.sensors.sigma(sn) for sn in r.controller.sensors}
                 total = sum(terms.mean_asd2(sn, sig[sn], r.rms_hz, r.rms_w) for sn in r.controller.sensors)
                 expr, lo, hi = total / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.quadrature
+                probe = total
             elif not con.point:
                 g = np.asarray(grids[con.name], float)
                 data = terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])]))
@@ -178,15 +180,19 @@ class TunerNLP:
             elif con.passivity_like:
                 expr = (a - cpar[gi] * b) / ca.sqrt(zn2 * b)
                 lo, hi = TOLERANCES.grid_strict, ca.inf
+                probe = ca.vertcat(a / ca.sqrt(zn2 * b), ca.sqrt(b / zn2))  # expr = first - c second
             else:
                 ratio = a / b
+                probe = ratio
                 if con.sense == ">=":
                     expr, lo, hi = ratio / cpar[gi] - 1.0, TOLERANCES.grid_strict, ca.inf
                 else:
                     expr, lo, hi = ratio / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.grid_strict
             if con.name == "bandwidth_eq":
                 lo = hi = 0.0
-            if self._is_constant(expr, y, bounds, params, p0):  # e.g. an add-on's H does not depend on alpha
+            # judged on what does not involve the bound c, so that the verdict holds for every bound the
+            # cached NLP is rebound to (a lifted bound, c ~ 1e20, makes ratio/c - 1 "constant" in floats)
+            if self._is_constant(probe, y, bounds, params, p0):  # e.g. an add-on's H does not depend on alpha
                 self.constant.append(con.name)
                 continue
             if con.lo_hz == 0.0 and not con.point and not con.passivity_like and not con.integral:
@@ -362,34 +368,46 @@ def structure_key(r: Resolved, grids: Mapping[str, np.ndarray], elastic: bool) -
     """
     cons = [(c.name, c.a, c.b, c.sense, c.lo_hz, c.hi_hz, c.passivity_like, c.extra_a, c.extra_b, c.every_scenario, c.integral)
             for c in r.constraints]
-    parts = (elastic, r.controller.name, repr(r.problem), [repr(sc.problem) for sc in r.scenarios], r.free, r.fixed, r.bounds,
+    parts = (elastic, type(r.controller).__module__, type(r.controller).__qualname__, r.controller.name, repr(r.problem), [repr(sc.problem) for sc in r.scenarios], r.free, r.fixed, r.bounds,
              r.omega0, repr(r.reference_gains), repr(r.tracking_gains), cons, {k: np.asarray(g).size for k, g in grids.items()},
              r.objective_hz, r.objective_w, r.spec.noise_weight > 0, r.penalty_hz, r.penalty_w, r.noise_ref, r.rms_hz, r.rms_w)
     return hashlib.sha256(repr(_digest(parts)).encode()).hexdigest()
 
 
-#: NLPs kept per process, most recently used last (a front's points share one)
-_NLP_CACHE: OrderedDict[str, TunerNLP] = OrderedDict()
+#: NLPs kept per thread, most recently used last (a front's points share one)
 NLP_CACHE_SIZE = 8
+#: one cache per thread id, held by the module (not thread-local storage: CasADi objects destroyed in a
+#: thread's teardown crashed the interpreter at exit); a finished thread's id, when reused, reuses its cache
+_CACHES: dict[int, OrderedDict[str, TunerNLP]] = {}
+_CACHES_LOCK = threading.Lock()
+
+
+def nlp_cache() -> OrderedDict[str, TunerNLP]:
+    """This thread's NLP cache: a CasADi solver and its statistics are one call's at a time, and a Dask
+    worker runs tasks in threads, so no two running threads share one."""
+    with _CACHES_LOCK:
+        return _CACHES.setdefault(threading.get_ident(), OrderedDict())
 
 
 def build_nlp(r: Resolved, grids: Mapping[str, np.ndarray], *, elastic: bool = False) -> TunerNLP:
     """The NLP of a resolved problem on ``grids`` (the elastic one to explain infeasibility).
 
-    Built once per :func:`structure_key` and process; a later problem of the
+    Built once per :func:`structure_key` and thread; a later problem of the
     same structure gets the cached NLP rebound to its own parameters (the
-    same graph and arithmetic as a fresh build, so results do not depend
-    on what ran before in the process).
+    same graph and arithmetic as a fresh build, and a "constant" verdict that
+    does not involve the bounds, so results do not depend on what ran before
+    in the process).
     """
     key = structure_key(r, grids, elastic)
-    hit = _NLP_CACHE.get(key)
+    cache = nlp_cache()
+    hit = cache.get(key)
     if hit is not None:
-        _NLP_CACHE.move_to_end(key)
+        cache.move_to_end(key)
         return hit.rebind(r, grids)
     nlp = TunerNLP(r, grids, elastic=elastic)
-    _NLP_CACHE[key] = nlp
-    while len(_NLP_CACHE) > NLP_CACHE_SIZE:
-        _NLP_CACHE.popitem(last=False)
+    cache[key] = nlp
+    while len(cache) > NLP_CACHE_SIZE:
+        cache.popitem(last=False)
     return nlp
 
 
