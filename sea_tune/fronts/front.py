@@ -45,7 +45,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -59,6 +59,9 @@ from ..tuning.result import TuneResult
 from ..tuning.spec import TuneSpec, spec_from_problem
 from .executors import SerialExecutor, Task, crash_record, run_graph
 from .metrics import Metric, get_metric, report_metrics, tracking_error
+
+if TYPE_CHECKING:
+    from ..tuning.formulation import Resolved
 
 METHODS = ("epsilon", "weighted")
 #: the designs drawn beside each front
@@ -499,8 +502,8 @@ def _axes(x: str, y: str, method: str) -> _Axes:
     return _Axes(xm, ym, swept)
 
 
-def _check_controller(ctrl: Controller, problem: Problem, ax: _Axes, spec: TuneSpec, fs: FrontSpec) -> None:
-    """The errors a point would meet, raised before anything is dispatched."""
+def _check_controller(ctrl: Controller, problem: Problem, ax: _Axes, spec: TuneSpec, fs: FrontSpec) -> Resolved:
+    """The errors a point would meet, raised before anything is dispatched; the resolved lifted spec (the loud anchor's)."""
     from ..tuning.formulation import resolve
 
     s = ax.swept
@@ -510,7 +513,7 @@ def _check_controller(ctrl: Controller, problem: Problem, ax: _Axes, spec: TuneS
         raise ParameterError("delay_margin_ms is bounded on the implementation model only: drop --ideal, or add an [implementation] table")
     if fs.x_range is not None and s.kind == "noise_rms":
         raise ParameterError("x_range does not apply to noise_rms: its front runs between its quiet and loud anchors")
-    resolve(problem, ctrl, _lift(spec, ctrl, s))  # the controller-specific rules of [tune]: free gains, bounds, bands
+    return resolve(problem, ctrl, _lift(spec, ctrl, s))  # the controller-specific rules of [tune]: free gains, bounds, bands
 
 
 def _lift(spec: TuneSpec, ctrl: Controller, swept: Metric) -> TuneSpec:
@@ -710,15 +713,18 @@ def preflight(problem: Problem | str | Path | None, controllers: str | Iterable[
         raise ParameterError(f"controllers are listed twice: {names}")
     base = spec if spec is not None else spec_from_problem(prob)
     sweeps = []
+    lifted = []
     for name in names:
         ctrl = get_controller(name)
-        _check_controller(ctrl, prob, ax, base, fs)
+        lifted.append(_check_controller(ctrl, prob, ax, base, fs))
         sweeps.append(_Sweep(ctrl, base))
-    for sw in sweeps:
+    for sw, r_loud in zip(sweeps, lifted):
         if fs.method == "epsilon" and ax.swept.kind != "bandwidth_hz":
             sw.anchors["loud"] = _lift(base, sw.ctrl, ax.swept)
             if ax.swept.kind in ("noise_rms", "noise_asd_peak"):
                 sw.anchors["quiet"] = replace(sw.anchors["loud"], noise_weight=fs.quiet_weight, method="nlp")
+            # an anchor differs from the lifted spec resolved above only in its spec's scalars (noise weight, method)
+            sw.parts = {role: _anchor_parts(replace(r_loud, spec=sp)) for role, sp in sw.anchors.items()}
     return Plan(prob, ax, points, base, fs, sweeps)
 
 
@@ -738,8 +744,7 @@ def run_plan(plan: Plan, executor: Executor | None = None, progress: Callable[[i
         for role, sp in sw.anchors.items():
             # the anchors are the sweep's most expensive cold solves, and everything after waits for them:
             # an NLP anchor is split into ANCHOR_PARTS parts of its starts (the better certified part is the solve)
-            parts = _anchor_parts(prob, sw.ctrl, sp)
-            sw.parts[role] = parts
+            parts = sw.parts[role]
             for part in range(parts):
                 arg = {"problem": prob, "controller": c, "spec": sp, "warm": None, "start_part": (part, parts) if parts > 1 else None}
                 tasks.append(Task(f"{c}/{role}#{part}", solve_task, _const(arg)))
@@ -839,13 +844,12 @@ def _within(rec: Any, swept: Metric, eps: float) -> bool:
     return m is not None and m.get(swept.name, math.inf) <= eps / (1 + BUDGET_RTOL)
 
 
-def _anchor_parts(prob: Problem, ctrl: Controller, spec: TuneSpec) -> int:
-    """ANCHOR_PARTS for an anchor the NLP solves; 1 for a convex one (it has no starts to split)."""
+def _anchor_parts(r: Resolved) -> int:
+    """ANCHOR_PARTS for an anchor (resolved) that the NLP solves; 1 for a convex one (it has no starts to split)."""
     from ..tuning.backends import choose
-    from ..tuning.formulation import resolve
 
     try:
-        return ANCHOR_PARTS if choose(resolve(prob, ctrl, spec))[0].method == "nlp" else 1
+        return ANCHOR_PARTS if choose(r)[0].method == "nlp" else 1
     except SeaTuneError:  # the task itself reports it
         return 1
 

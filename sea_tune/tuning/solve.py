@@ -149,9 +149,11 @@ def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
     integral = [c for c in r.constraints if c.integral]
     if not integral:
         return None
-    r0 = resolve(r.problem, r.controller, replace(r.spec, noise_rms_max=None))
+    # what resolve() gives without the bound: the same problem less its integral constraints
+    r0 = replace(r, spec=replace(r.spec, noise_rms_max=None), constraints=[c for c in r.constraints if not c.integral],
+                 rms_hz=None, rms_w=None, start=dict(r.start), artefacts={})
     chain0 = choose(r0)
-    if chain0[0].method == "nlp" or r0.free != r.free:
+    if chain0[0].method == "nlp":
         return None
     out0 = run(chain0[0], r0)
     if out0.status != Status.OPTIMAL or out0.values is None or out0.checks is None:
