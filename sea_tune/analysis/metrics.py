@@ -234,6 +234,11 @@ def loop_noise_rms(loop: Any, band_hz: tuple[float, float], sigmas: Mapping[str,
     return {s: rms(t, sigmas[s], band_hz) for s, t in loop.T.items()}
 
 
+def total_noise_rms(rms: Mapping[str, float]) -> float:
+    """The total RMS noise torque (N m) of independent sensor noises: the root sum of squares of each one's RMS."""
+    return math.sqrt(sum(x * x for x in rms.values()))
+
+
 def loop_bandwidth(loop: Any) -> float:
     """-3 dB bandwidth (rad/s) of an ideal or sampled loop on its own model; nan if the loop is unstable.
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 
-def load(path: str | None) -> tuple[Any, Any]:
+def load(path: str | None, *, ideal: bool = False) -> tuple[Any, Any]:
     """Read and validate a problem file and its ``[tune]`` table, the same way for every command.
 
     ``analyze`` does not tune, yet a ``[tune]`` table it accepted and
@@ -18,6 +18,9 @@ def load(path: str | None) -> tuple[Any, Any]:
     ----------
     path : str or None
         TOML problem file; None for the built-in default problem.
+    ideal : bool
+        ``--ideal``: the problem on the paper's continuous model (its
+        ``[implementation]`` table ignored).
 
     Returns
     -------
@@ -27,7 +30,8 @@ def load(path: str | None) -> tuple[Any, Any]:
     from ..tuning.spec import spec_from_problem  # light: no solver is imported
 
     prob = load_problem(path)
-    return prob, spec_from_problem(prob)
+    spec = spec_from_problem(prob)
+    return (prob.ideal() if ideal else prob), spec
 
 
 def read_gains(path: str, controller: Any) -> Any:

@@ -44,9 +44,7 @@ def run(args: argparse.Namespace) -> int:
             check_writable(path, field)
     if args.plot and not args.plot.lower().endswith((".png", ".svg")):
         raise SeaTuneError(f"--plot: {args.plot} must end in .png or .svg")
-    prob, spec = load(args.problem)
-    if args.ideal:
-        prob = prob.ideal()
+    prob, spec = load(args.problem, ideal=args.ideal)
     plan = preflight(prob, args.controller, args.x, args.y, args.points, spec, FrontSpec(method=args.method))
     progress = None if args.json else progress_bar(f"sea-tune pareto {' '.join(args.controller)}", unit="points", delay_s=1.0)
     with make_executor(args.workers, args.scheduler) as ex:  # an unreachable scheduler: before any work

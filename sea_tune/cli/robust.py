@@ -44,9 +44,7 @@ def run(args: argparse.Namespace) -> int:
         check_writable(args.out, "--out")
     if not (math.isfinite(args.error_pct) and 0 < args.error_pct < 100):
         raise SeaTuneError(f"--error-pct must be a percentage between 0 and 100, got {args.error_pct!r}")
-    prob, _ = load(args.problem)
-    if args.ideal:
-        prob = prob.ideal()
+    prob, _ = load(args.problem, ideal=args.ideal)
     ctrl = get_controller(args.controller)
     gains = read_gains(args.gains, ctrl) if args.gains else None
     errors = {k: args.error_pct / 100.0 for k in (args.vary or ("inertia", "stiffness"))}

@@ -48,9 +48,7 @@ def run(args: argparse.Namespace) -> int:
         raise SeaTuneError("--out-always needs --out FILE")
     if args.out:  # fail before the solve, not after it
         check_writable(args.out, "--out")
-    prob, spec = load(args.problem)
-    if args.ideal:
-        prob = prob.ideal()
+    prob, spec = load(args.problem, ideal=args.ideal)
     if args.method is not None:
         spec = replace(spec, method=args.method)
     if args.seed is not None:

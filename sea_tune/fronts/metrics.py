@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.metrics import total_noise_rms
 from ..errors import ParameterError
 from ..model.plant import SENSORS
 from ..units import TWO_PI
@@ -132,7 +133,7 @@ def report_metrics(rep: Any, objective_parts: Mapping[str, float] | None) -> dic
     imp = objective_parts["impedance_db"] if objective_parts else rep.impedance_db_mean
     out = {
         "impedance_db": float(imp),
-        "noise_rms": math.sqrt(sum(x * x for x in rep.noise_rms.values())),
+        "noise_rms": total_noise_rms(rep.noise_rms),
         "bandwidth_hz": float(rep.bandwidth_hz),
         "peak_db": float(rep.resonance_peak_db),
         "delay_margin_ms": float(rep.margins.get("delay_ms", math.nan)),

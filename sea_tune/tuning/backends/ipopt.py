@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ...analysis.metrics import total_noise_rms
 from ...analysis.report import ControllerReport, report
 from ...analysis.sampled import SampledLoop, _hold, cayley_delta, delta_power, loop_fractions, zoh_plant_delta
 from ...design.rules import closed_loop
@@ -164,30 +165,29 @@ class TunerNLP:
                 total = sum(terms.mean_asd2(sn, sig[sn], r.rms_hz, r.rms_w) for sn in r.controller.sensors)
                 expr, lo, hi = total / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.quadrature
                 probe = total
-            elif not con.point:
-                g = np.asarray(grids[con.name], float)
-                data = terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])]))
-                size, width = data.shape
-                xh = ca.SX.sym(f"x_{gi}", size, width)
-                self._slots[con.name] = (len(p0), g.size, size, width)
-                params.append(ca.vec(xh))
-                p0 += list(data.flatten(order="F"))  # ca.vec stacks columns
-                a, b, zn2 = terms.at(con, xh)
             else:
-                a, b, zn2 = terms.at(con, ca.DM(terms.point_data(np.array([con.lo_hz]))))
-            if con.integral:
-                pass
-            elif con.passivity_like:
-                expr = (a - cpar[gi] * b) / ca.sqrt(zn2 * b)
-                lo, hi = TOLERANCES.grid_strict, ca.inf
-                probe = ca.vertcat(a / ca.sqrt(zn2 * b), ca.sqrt(b / zn2))  # expr = first - c second
-            else:
-                ratio = a / b
-                probe = ratio
-                if con.sense == ">=":
-                    expr, lo, hi = ratio / cpar[gi] - 1.0, TOLERANCES.grid_strict, ca.inf
+                if con.point:
+                    a, b, zn2 = terms.at(con, ca.DM(terms.point_data(np.array([con.lo_hz]))))
                 else:
-                    expr, lo, hi = ratio / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.grid_strict
+                    g = np.asarray(grids[con.name], float)
+                    data = _slot_data(terms, g)
+                    size, width = data.shape
+                    xh = ca.SX.sym(f"x_{gi}", size, width)
+                    self._slots[con.name] = (len(p0), g.size, size, width)
+                    params.append(ca.vec(xh))
+                    p0 += list(data.flatten(order="F"))  # ca.vec stacks columns
+                    a, b, zn2 = terms.at(con, xh)
+                if con.passivity_like:
+                    expr = (a - cpar[gi] * b) / ca.sqrt(zn2 * b)
+                    lo, hi = TOLERANCES.grid_strict, ca.inf
+                    probe = ca.vertcat(a / ca.sqrt(zn2 * b), ca.sqrt(b / zn2))  # expr = first - c second
+                else:
+                    ratio = a / b
+                    probe = ratio
+                    if con.sense == ">=":
+                        expr, lo, hi = ratio / cpar[gi] - 1.0, TOLERANCES.grid_strict, ca.inf
+                    else:
+                        expr, lo, hi = ratio / cpar[gi] - 1.0, -ca.inf, -TOLERANCES.grid_strict
             if con.name == "bandwidth_eq":
                 lo = hi = 0.0
             # judged on what does not involve the bound c, so that the verdict holds for every bound the
@@ -270,8 +270,7 @@ class TunerNLP:
         p: list[float] = [float(con.c) for con in r.constraints]
         for con in r.constraints:
             if con.name in self._slots:
-                g = np.asarray(grids[con.name], float)
-                p += list(self._terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])])).flatten(order="F"))
+                p += list(_slot_data(self._terms, np.asarray(grids[con.name], float)).flatten(order="F"))
         p.append(float(r.spec.noise_weight))
         return np.array(p, float)
 
@@ -346,6 +345,11 @@ class TunerNLP:
             iterations=int(st.get("iter_count", 0)),
             lam_g=np.asarray(out["lam_g"], float).ravel(),
         )
+
+
+def _slot_data(terms: _PolyTerms | _SampledTerms, g: np.ndarray) -> np.ndarray:
+    """A banded constraint's parameter block: the data of its grid ``g`` (Hz) and of :data:`GRID_SLOTS` spare rows."""
+    return terms.point_data(np.concatenate([g, np.full(GRID_SLOTS, g[0])]))
 
 
 def _digest(x: Any) -> Any:
@@ -855,7 +859,7 @@ def _achieved(name: str, rep: ControllerReport | None, slack: float) -> str:
             if s in rep.noise_asd_peak:
                 return f"the closest design has {rep.noise_asd_peak[s]['asd']:.4g} N m"
         if name == "noise_rms":
-            return f"the closest design has {math.sqrt(sum(x * x for x in rep.noise_rms.values())):.4g} N m RMS"
+            return f"the closest design has {total_noise_rms(rep.noise_rms):.4g} N m RMS"
         if name == "passivity":
             return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
     return f"missed by {100 * slack:.3g} % of the bound"
