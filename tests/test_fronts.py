@@ -146,9 +146,12 @@ def _heads(n: int, chains: int) -> set[int]:
     return {int(b[-1]) for b in np.array_split(np.arange(n), chains)}
 
 
-def test_three_points_of_each_front_match_a_cold_solve(fronts, pool):
-    """At three points that no chain head solved cold, a cold solve of the same spec is not better by 0.05 dB."""
-    model, fr = fronts
+@pytest.mark.parametrize("which", ["fronts", "implementation_fronts"])
+def test_three_points_of_each_front_match_a_cold_solve(which, request, pool):
+    """At three points that no chain head solved cold, a cold solve of the same spec is not better by 0.05 dB
+    (on the ideal and on the implementation model)."""
+    got = request.getfixturevalue(which)
+    model, fr = got if isinstance(got, tuple) else (got.model, got)
     heads = _heads(20, FrontSpec().chains)
     picks = [k for k in (2, 7, 16) if k not in heads]
     assert len(picks) == 3
