@@ -13,3 +13,35 @@ def umask():
     old = os.umask(0o022)
     yield os.umask
     os.umask(old)
+
+
+# ---------------------------------------------------------------- tiers
+#: The acceptance tier (``pytest -m acceptance``): the long runs, each over 20 s on the 2-core machine, that the
+#: fast tier (the README's test command, ``-m "not acceptance"``) leaves out. Listed here, in one place, by node
+#: id prefix, so the tiers are visible at a glance; each has a shorter sibling in the fast tier named beside it.
+ACCEPTANCE = (
+    # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,
+    # test_executors_agree_bit_for_bit, test_implementation_model_front)
+    "tests/test_fronts.py::test_implementation_model_fronts_are_certified_and_nondominated",
+    "tests/test_fronts.py::test_implementation_model_paper_tunings_are_outside_the_fronts_spec",
+    "tests/test_fronts.py::test_points_are_certified_and_nondominated",
+    "tests/test_fronts.py::test_paper_tunings_lie_on_or_behind_the_front",
+    "tests/test_fronts.py::test_three_points_of_each_front_match_a_cold_solve",
+    # 30 random problems through the tuner (fast: the tuner tests on the paper's problems)
+    "tests/test_tuner_properties.py::test_certified_or_failure_status",
+    # seed independence with 4 to 16 starts (fast: the single-start cases [3-1])
+    "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_ideal[7-4]",
+    "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_ideal[13-8]",
+    "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_ideal[4-16]",
+    "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_implementation[7-8]",
+    # every corner of a 2 x 2 scenario box, tuned (fast: the default two-delay scenarios of every solve)
+    "tests/test_tuner.py::test_scenario_robust_tuning_holds_in_every_corner",
+    # a whole impedance identification written to CSV and read back (fast: tests/test_bench_cli.py's others)
+    "tests/test_bench_cli.py::test_log_round_trip_gives_the_same_points",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.nodeid.startswith(ACCEPTANCE):
+            item.add_marker(pytest.mark.acceptance)

@@ -101,22 +101,20 @@ def test_implementation_model_front(pool):
     assert analytic.metrics["bandwidth_hz"] > 1.5 * 30.0
 
 
-@pytest.mark.parametrize("controller", CONTROLLERS)
-def test_points_are_certified_and_nondominated(fronts, controller):
-    model, fr = fronts
-    curve = fr[controller]
-    assert len(curve.points) == 20
+def _assert_certified_and_nondominated(curve, n: int) -> None:
+    """Every point of ``curve`` certified, within its RMS bound, its figures the result's own, and none dominated."""
+    assert len(curve.points) == n
     for p in curve.points:
-        assert p.status == Status.OPTIMAL, (model, controller, p.epsilon, p.message)
+        assert p.status == Status.OPTIMAL, (curve.controller, p.epsilon, p.message)
         assert p.certified and p.passive and p.result.certificate.passive
-        assert not p.dominated, (model, controller, p.epsilon, p.x, p.y)
+        assert not p.dominated, (curve.controller, p.epsilon, p.x, p.y)
         assert math.isfinite(p.x) and math.isfinite(p.y)
         # the front's metrics are the result's own figures
         assert p.y == pytest.approx(p.result.objective_parts["impedance_db"], abs=0)
         assert p.x == pytest.approx(math.sqrt(sum(v * v for v in p.result.report.noise_rms.values())), rel=1e-12)
         # a true epsilon-constraint: the point's measured total RMS is within the bound it was tuned for
         assert p.bound == {"noise_rms_max": p.epsilon} and p.result.spec["noise_rms_max"] == p.epsilon
-        assert p.x <= p.epsilon, (controller, p.x, p.epsilon)
+        assert p.x <= p.epsilon, (curve.controller, p.x, p.epsilon)
     # independently of the stored flags: no point is beaten in one metric and matched in the other by another,
     # beyond what each figure is accurate to (the objective to 1e-6 dB, the noise RMS to 1e-9 relative)
     tx = lambda v: 1e-9 * abs(v)  # noqa: E731
@@ -125,18 +123,34 @@ def test_points_are_certified_and_nondominated(fronts, controller):
     for i, (a, b) in enumerate(pts):
         for j, (c, d) in enumerate(pts):
             if j != i:
-                assert not (c <= a + tx(a) and d <= b + ty(b) and (c < a - tx(a) or d < b - ty(b))), (controller, i, j)
-    assert len(curve.nondominated()) == 20
+                assert not (c <= a + tx(a) and d <= b + ty(b) and (c < a - tx(a) or d < b - ty(b))), (curve.controller, i, j)
+    assert len(curve.nondominated()) == n
+
+
+def _assert_paper_tuning_on_or_behind(curve) -> None:
+    """The paper's analytic tuning is dominated by, or equal to, a point of the front (1e-6 relative, 1e-6 dB)."""
+    analytic = next(r for r in curve.references if "analytic" in r.label)
+    ax, ay = analytic.metrics["noise_rms"], analytic.metrics["impedance_db"]
+    assert any(p.x <= ax * (1 + 1e-6) and p.y <= ay + 1e-6 for p in curve.nondominated()), (curve.controller, ax, ay)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_points_are_certified_and_nondominated(fronts, controller):
+    _assert_certified_and_nondominated(fronts[1][controller], 20)
 
 
 @pytest.mark.parametrize("controller", ["pd-dob", "fsft-af"])
 def test_paper_tunings_lie_on_or_behind_the_front(fronts, controller):
-    model, fr = fronts
-    curve = fr[controller]
-    analytic = next(r for r in curve.references if "analytic" in r.label)
-    ax, ay = analytic.metrics["noise_rms"], analytic.metrics["impedance_db"]
-    # dominated by, or equal to, a point of the front (1e-6 relative in noise, 1e-6 dB)
-    assert any(p.x <= ax * (1 + 1e-6) and p.y <= ay + 1e-6 for p in curve.nondominated()), (model, controller, ax, ay)
+    _assert_paper_tuning_on_or_behind(fronts[1][controller])
+
+
+def test_small_fronts_are_certified_and_nondominated():
+    """The fast tier's sibling of the 20-point front tests: 4-point ideal fronts of the add-ons, every point
+    certified and non-dominated, and the paper's tunings on or behind them."""
+    fr = _small(None)
+    for c in ("pd-dob", "fsft-af"):
+        _assert_certified_and_nondominated(fr[c], 4)
+        _assert_paper_tuning_on_or_behind(fr[c])
 
 
 def _heads(n: int, chains: int) -> set[int]:
@@ -297,22 +311,33 @@ def test_cli_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, words):
     assert r.returncode == 2 and doc["status"] == "error" and words in doc["message"]
 
 
-def test_unreachable_scheduler_is_a_user_error_within_10_s(tmp_path):
+def _dead_port() -> int:
     import socket
-    import time
-
-    pytest.importorskip("distributed")
-    from sea_tune.fronts.executors import make_executor
 
     s = socket.socket()
     s.bind(("127.0.0.1", 0))  # a port nothing listens on
     port = s.getsockname()[1]
     s.close()
+    return port
+
+
+def test_unreachable_scheduler_is_a_user_error_within_10_s():
+    import time
+
+    pytest.importorskip("distributed")
+    from sea_tune.fronts.executors import make_executor
+
+    port = _dead_port()
     t0 = time.monotonic()
     with pytest.raises(st.SeaTuneError, match="cannot reach a Dask scheduler at tcp://127.0.0.1"):
         with make_executor(scheduler=f"tcp://127.0.0.1:{port}"):
             pass
     assert time.monotonic() - t0 < 10.0 + 2.0
+
+
+def test_cli_unreachable_scheduler_exits_2_and_writes_nothing(tmp_path):
+    pytest.importorskip("distributed")
+    port = _dead_port()
     r = _cli("--controller", "pd", "--ideal", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", "f.json", cwd=tmp_path)
     assert r.returncode == 2 and "cannot reach a Dask scheduler" in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert list(tmp_path.iterdir()) == []

@@ -250,13 +250,23 @@ def test_a_bound_the_convex_answer_meets_keeps_the_exact_answer():
 
 
 def test_a_split_multistart_is_the_whole_one():
-    """The better certified of the two halves of the starts (start_part) is the whole multi-start's answer."""
+    """The better certified of the two halves of the starts (start_part) is the whole multi-start's answer.
+
+    The same optimum, not the same bits: starts that reach one local optimum share one trajectory, represented
+    by the start with the lowest first-round grid objective (the whole multi-start picks among its eight starts,
+    a half among its four), and IPOPT brings different starts to the optimum to its convergence tolerance, not
+    to identical bits (here 3.5e-15 dB apart, on some machines identical). So the answers agree to the tuner's
+    "same optimum" figures: objective 1e-9 dB (benchmarks/bench_seeds.py), gains 1e-9 relative.
+    """
     prob = st.default_problem().ideal()
     whole = solve(prob, "pd")
     halves = [solve(prob, "pd", start_part=(k, 2)) for k in range(2)]
     assert sum(h.solver["starts"] for h in halves) == whole.solver["starts"]
     best = min((h for h in halves if h.status == Status.OPTIMAL), key=lambda h: h.objective)
-    assert best.objective == whole.objective and best.gains.as_dict() == whole.gains.as_dict()
+    assert best.objective == pytest.approx(whole.objective, rel=0, abs=1e-9)
+    want = whole.gains.as_dict()
+    assert best.gains.as_dict().keys() == want.keys()
+    assert all(v == pytest.approx(want[k], rel=1e-9) for k, v in best.gains.as_dict().items())
     for bad in [(2, 2), (-1, 2), (0, 0), [0, 2], (0.0, 2)]:
         with pytest.raises(ParameterError, match="start_part"):
             solve(prob, "pd", start_part=bad)
