@@ -9,6 +9,7 @@ needs 60 to 80.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -52,3 +53,68 @@ def zoom_first(pred: Callable[[np.ndarray], np.ndarray], a: float, b: float, rto
         j = int(np.argmax(hit)) if hit.any() else ZOOM_POINTS - 2  # index into x[1:-1]; none: the last cell
         a, b = (x[j], x[j + 1]) if hit.any() else (x[-2], x[-1])
     return float(a), float(b)
+
+
+def brentq(f: Callable[[float], float], a: float, b: float, xtol: float = 2e-12, rtol: float = 8.881784197001252e-16,
+           maxiter: int = 100) -> float:
+    """A root of ``f`` in ``[a, b]`` by Brent's method: scipy.optimize.brentq's algorithm, step for step.
+
+    The same floating-point operations in the same order as scipy's C ``brentq``, so the same root to the
+    last bit (tested against scipy), without importing scipy.optimize, which costs 0.4 s of every command
+    that needs one scalar root.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> float``, of opposite signs at ``a`` and ``b``.
+    a, b : float
+        The bracket.
+    xtol, rtol : float
+        The root is within ``xtol + rtol |x|`` (scipy's defaults).
+    maxiter : int
+        Iterations before giving up.
+
+    Raises
+    ------
+    ValueError
+        If ``f(a)`` and ``f(b)`` have the same sign.
+    RuntimeError
+        If the root is not found within ``maxiter`` iterations.
+    """
+    xpre, xcur = float(a), float(b)
+    xblk = fblk = spre = scur = 0.0
+    fpre, fcur = float(f(xpre)), float(f(xcur))
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if math.copysign(1.0, fpre) == math.copysign(1.0, fcur):
+        raise ValueError("f(a) and f(b) must have different signs")
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and math.copysign(1.0, fpre) != math.copysign(1.0, fcur):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):  # a good short step
+                spre, scur = scur, stry
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0 else -delta)
+        fcur = float(f(xcur))
+    raise RuntimeError(f"brentq did not converge in {maxiter} iterations")

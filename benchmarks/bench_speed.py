@@ -1,0 +1,146 @@
+"""Benchmark: the speed targets of issue 15, against a named baseline commit, in one run.
+
+Named baseline: ``--before REV`` (default ``df10cc1``, main when the targets were set), built and
+installed like the working tree (``pip install --no-deps --target``, bytecode compiled), each put
+first on ``PYTHONPATH`` of a fresh process. The runs of the two alternate (before, after, before,
+...), so that a drift of the machine's load falls on both. Each figure is the median of ``--runs``.
+
+=================================================  ======================
+what                                               target (after / before)
+=================================================  ======================
+``sea-tune solve --controller cpid``               <= 1/3
+``sea-tune solve --controller cpid --ideal``       <= 1/3
+20-point ideal cpid front (``noise_rms``), serial  <= 1/2
+``sea-tune analyze``                               <= 1/2
+``sea-tune analyze --ideal``                       <= 1.5x ``import numpy, scipy.optimize``
+=================================================  ======================
+
+Every figure is a whole process's wall time; the solves' ``solve_time_s`` (the core ``solve()`` call)
+is recorded beside it. The answers are compared too: a speed-up that changes an objective by more
+than 1e-9 dB, or a certified status, is reported as such.
+
+Run: ``python benchmarks/bench_speed.py [--before df10cc1] [--runs 3] [--json benchmarks/bench_speed.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_startup import install  # noqa: E402
+
+FRONT = ("import json, sea_tune as st; fr = st.front(st.default_problem().ideal(), ['cpid'], 'noise_rms', "
+         "'impedance_db', 20); c = fr['cpid']; print(json.dumps({'certified': sum(p.certified for p in c.points), "
+         "'y': [p.y for p in c.points]}))")
+
+#: name -> (argv after the interpreter, the target ratio or None, how the figure is judged)
+CASES: dict[str, list[str]] = {
+    "baseline_import": ["-c", "import numpy, scipy.optimize"],
+    "solve_cpid": ["-m", "sea_tune.cli", "solve", "--controller", "cpid", "--json"],
+    "solve_cpid_ideal": ["-m", "sea_tune.cli", "solve", "--controller", "cpid", "--ideal", "--json"],
+    "analyze": ["-m", "sea_tune.cli", "analyze", "--json"],
+    "analyze_ideal": ["-m", "sea_tune.cli", "analyze", "--ideal"],
+    "front_cpid_ideal_20": ["-c", FRONT],
+}
+TARGETS = {"solve_cpid": 1 / 3, "solve_cpid_ideal": 1 / 3, "front_cpid_ideal_20": 1 / 2, "analyze": 1 / 2}
+
+
+def timed(args: list[str], src: Path, cwd: str) -> tuple[float, str]:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, check=False)
+    wall = time.perf_counter() - t0
+    if out.returncode not in (0, 1):
+        raise RuntimeError(f"{args} failed ({out.returncode}): {out.stderr[-800:]}")
+    return wall, out.stdout
+
+
+def answer(name: str, stdout: str) -> dict[str, Any] | None:
+    """What must not change: status and objective of a solve, certified count and objectives of a front."""
+    if name.startswith("solve"):
+        d = json.loads(stdout)
+        return {"status": d["status"], "objective": d["objective"], "core_s": d["solve_time_s"]}
+    if name.startswith("front"):
+        return json.loads(stdout)
+    return None
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", default="df10cc1", metavar="REV")
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--only", nargs="*", choices=list(CASES), help="time these cases only")
+    ap.add_argument("--json", metavar="FILE")
+    args = ap.parse_args()
+    from bench_tuner import machine
+
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                                capture_output=True, text=True).stdout.strip())
+    names = args.only or list(CASES)
+    walls: dict[str, dict[str, list[float]]] = {k: {n: [] for n in names} for k in ("before", "after")}
+    answers: dict[str, dict[str, Any]] = {"before": {}, "after": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        wt = Path(tmp) / "before-tree"
+        subprocess.run(["git", "worktree", "add", "--detach", str(wt), args.before], cwd=ROOT, check=True, capture_output=True)
+        try:
+            where = {"before": install(wt, Path(tmp) / "before"), "after": install(ROOT, Path(tmp) / "after")}
+            with tempfile.TemporaryDirectory() as cwd:  # run from elsewhere, as a user would
+                for _ in range(args.runs):
+                    for n in names:
+                        for k in ("before", "after"):
+                            w, out = timed(CASES[n], where[k], cwd)
+                            walls[k][n].append(w)
+                            a = answer(n, out)
+                            if a is not None:
+                                answers[k].setdefault(n, []).append(a)
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(wt)], cwd=ROOT, check=False, capture_output=True)
+    med = {k: {n: statistics.median(v) for n, v in walls[k].items()} for k in walls}
+    rows, ok = [], True
+    for n in names:
+        b, a = med["before"][n], med["after"][n]
+        row: dict[str, Any] = {"case": n, "before_s": b, "after_s": a, "ratio": a / b}
+        if n in TARGETS:
+            row["target"] = TARGETS[n]
+            row["met"] = a / b <= TARGETS[n]
+        if n == "analyze_ideal" and "baseline_import" in med["after"]:
+            row["over_baseline_after"] = a / med["after"]["baseline_import"]
+            row["over_baseline_before"] = b / med["before"]["baseline_import"]
+            row["target"] = 1.5
+            row["met"] = row["over_baseline_after"] <= 1.5
+        if n in answers["after"]:
+            ab, aa = answers["before"][n][0], answers["after"][n][0]
+            if n.startswith("solve"):
+                row["core_before_s"] = statistics.median(x["core_s"] for x in answers["before"][n])
+                row["core_after_s"] = statistics.median(x["core_s"] for x in answers["after"][n])
+                row["same_answer"] = ab["status"] == aa["status"] and abs(ab["objective"] - aa["objective"]) <= 1e-9
+                row["objective_change_db"] = aa["objective"] - ab["objective"]
+            else:
+                row["same_answer"] = ab["certified"] == aa["certified"] and all(
+                    y1 is not None and y0 is not None and y1 <= y0 + 1e-6 for y0, y1 in zip(ab["y"], aa["y"]))
+                row["certified"] = [ab["certified"], aa["certified"]]
+        ok &= row.get("met", True) and row.get("same_answer", True)
+        rows.append(row)
+        extra = f", target {row['target']:.3g}: {'met' if row['met'] else 'NOT met'}" if "target" in row else ""
+        print(f"{n:22s} before {b:7.3f} s  after {a:7.3f} s  ratio {a / b:5.3f}{extra}"
+              + (f"  same answer: {row['same_answer']}" if "same_answer" in row else ""))
+    res = {"machine": machine(), "before": args.before, "after": rev + ("+dirty" if dirty else ""), "runs": args.runs,
+           "load_average": os.getloadavg(), "rows": rows}
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
