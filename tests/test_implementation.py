@@ -20,7 +20,9 @@ import pytest
 import sea_tune as st
 import sim_linear as sim
 from sea_tune.analysis.metrics import impedance_db_mean
-from sea_tune.analysis.sampled import SampledLoop, SampledPort, _expm1_series, series_expansion
+from sea_tune.analysis.port import SampledPort
+from sea_tune.analysis.sampled import SampledLoop
+from sea_tune.analysis.series import expm1_series, series_expansion
 from sea_tune.cli.main import main
 from sea_tune.exact.interval import certify_nonnegative
 from sea_tune.model.problem import problem_from_dict
@@ -329,7 +331,7 @@ def colgate_verdict(b: float, K: float, B: float, T: float):
 
     def value(c: float, t0, n: int):
         th = flint.acb_series([flint.acb(c) + flint.acb(t0), 1], prec=n)
-        one_m = -_expm1_series(flint.acb(0, -1) * th, n)  # 1 - exp(-j theta)
+        one_m = -expm1_series(flint.acb(0, -1) * th, n)  # 1 - exp(-j theta)
         return 2 * b * one_m - T * K * one_m - B * one_m * one_m
 
     def values(th: np.ndarray) -> np.ndarray:

@@ -39,145 +39,35 @@ frequency ``f_N``, so ``rms^2 = (sigma^2 / f_N) int_0^{f_N} |T|^2 df``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..exact.interval import Expansion, IntervalVerdict, arb_of, certify_nonnegative
-from ..exact.passivity import is_hurwitz
+from ..exact.discrete import schur_stable
+from ..exact.interval import IntervalVerdict, arb_of, certify_nonnegative
 from ..exact.poly import Poly, padd, pmul, pscale, pshift, taylor_shift, trim
-from ..exact.rational import Q, to_exact
+from ..exact.rational import Q
 from ..model.controllers import Controller, get_controller
 from ..model.gains import Gains
 from ..model.implementation import DiscreteLaw, Implementation
-from ..model.plant import Plant
 from ..model.problem import Problem
+from ..model.zoh import zoh_plant, zoh_plant_delta
 from ..units import TWO_PI
 from .margins import Margins, margins_from_loop
 from .search import zoom_first
+# the class bodies below use these helpers under their former private names
+from .series import ArbPlant as _ArbPlant
+from .series import hold as _hold
+from .series import hold_point_series as _hold_point_series
+from .series import make_expansion
+from .series import z_poly_series as _z_poly_series
+from .series import z_series_at as _z_series_at
 
-__all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledPort", "SampledResponse", "schur_stable", "zoh_plant"]
-
-_SMALL_THETA = 1e-4  # below this w T the hold is evaluated from its Taylor series
-
-
-# --------------------------------------------------------------- the plant
-
-
-def zoh_plant(plant: Plant, T: Any, *, exact: bool) -> tuple[Poly, Poly, Poly]:
-    return _zoh_cached(float(plant.inertia), float(plant.damping), float(plant.stiffness), T if exact else float(T), exact)
-
-
-@lru_cache(maxsize=256)
-def _zoh_cached(j0: float, b0: float, k0: float, T: Any, exact: bool) -> tuple[Poly, Poly, Poly]:
-    """The plant discretised with the zero-order hold, from the held motor torque to the samples.
-
-    With the output locked, the state ``(q - theta, q_dot)`` obeys
-    ``x' = A x + B tau_m``; over one period ``x_{k+1} = Phi x_k + Gamma u_k``
-    with ``Phi = exp(A T)`` (mpmath, 50 digits) and
-    ``Gamma = int_0^T exp(A t) dt B = A^-1 (Phi - I) B``, computed from the
-    rounded ``Phi`` so that the hold's DC identities are exact.
-
-    Returns
-    -------
-    A, N_delta, N_qdot : list
-        Ascending coefficients in z of ``det(zI - Phi)`` and of the numerators
-        of the spring deflection ``q - theta`` (so ``tau_k = k N_delta / A``)
-        and of the motor velocity. Exact rationals with ``exact=True``,
-        else floats. Cached: the plant is the same for every gain tried.
-    """
-    import mpmath
-
-    with mpmath.workdps(50):
-        j, b, k = (mpmath.mpf(x) for x in (j0, b0, k0))
-        t = mpmath.mpf(T.numerator) / mpmath.mpf(T.denominator) if hasattr(T, "numerator") else mpmath.mpf(float(T))
-        e = mpmath.expm(mpmath.matrix([[0, 1], [-k / j, -b / j]]) * t)
-        p11, p12, p21, p22 = (_mpf_to_q(e[i, jj]) for i, jj in ((0, 0), (0, 1), (1, 0), (1, 1)))
-    # Gamma = A^-1 (Phi - I) B, computed exactly from the rounded Phi, so that the hold's structural
-    # identities are exact: the DC gain k Nd(1) = A(1), and Nq(1) = 0 (A^-1 B = [-1/k, 0])
-    kk = Q(k0)
-    g1 = -((p11 - 1) / kk)  # (Phi - I) [-1/k, 0]^T  (B = [0, 1/j])
-    g2 = -(p21 / kk)
-    a = [p11 * p22 - p12 * p21, -(p11 + p22), Q(1)]
-    n_delta = [-p22 * g1 + p12 * g2, g1]  # [1, 0] adj(zI - Phi) Gamma
-    n_qdot = [p21 * g1 - p11 * g2, g2]  # [0, 1] adj(zI - Phi) Gamma
-    if not exact:
-        a, n_delta, n_qdot = ([float(c) for c in v] for v in (a, n_delta, n_qdot))
-    return a, n_delta, n_qdot
-
-
-@lru_cache(maxsize=256)
-def _zoh_delta_cached(j0: float, b0: float, k0: float, T: float) -> tuple[Poly, Poly, Poly]:
-    exact = _zoh_cached(j0, b0, k0, T, True)
-    return tuple([float(c) for c in taylor_shift(v)] for v in exact)  # type: ignore[return-value]
-
-
-def zoh_plant_delta(plant: Plant, T: float) -> tuple[Poly, Poly, Poly]:
-    """:func:`zoh_plant` in powers of ``w = z - 1``, shifted exactly and then rounded (floats).
-
-    The plant's poles sit near ``z = 1``; its coefficients in z cancel there,
-    these do not.
-    """
-    return _zoh_delta_cached(float(plant.inertia), float(plant.damping), float(plant.stiffness), float(T))
-
-
-def delta_power(n: int) -> Poly:
-    """``z^n = (1 + w)^n`` in powers of ``w = z - 1``."""
-    out: Poly = [1]
-    for _ in range(n):
-        out = pmul(out, [1, 1])
-    return out
-
-
-def cayley_delta(p: Sequence[Any]) -> Poly:
-    """:func:`cayley` of a polynomial given in ``w = z - 1``: ``(1 - v)^N p(2v / (1 - v))``."""
-    n = len(p) - 1
-    out: Poly = [0] * (n + 1)
-    pw_v, pw_m = [[1]], [[1]]
-    for _ in range(n):
-        pw_v.append(pmul(pw_v[-1], [0, 2]))
-        pw_m.append(pmul(pw_m[-1], [1, -1]))
-    for i, c in enumerate(p):
-        out = padd(out, pscale(pmul(pw_v[i], pw_m[n - i]), c))
-    return out
-
-
-def _mpf_to_q(x: Any) -> Any:
-    """An mpmath number as the exact rational of its binary value."""
-    import mpmath
-
-    sign, man, exp, _ = mpmath.mpf(x)._mpf_  # man_exp would drop the sign
-    q = Q(int(man)) * (Q(2) ** exp if exp >= 0 else 1 / Q(2) ** (-exp))
-    return -q if sign else q
-
-
-def cayley(p: Sequence[Any]) -> Poly:
-    """``(1 - w)^N p((1 + w)/(1 - w))``: Schur polynomials in z map to Hurwitz polynomials in w."""
-    n = len(p) - 1
-    out: Poly = [0] * (n + 1)
-    one_p, one_m = [1, 1], [1, -1]
-    pw_p, pw_m = [[1]], [[1]]
-    for _ in range(n):
-        pw_p.append(pmul(pw_p[-1], one_p))
-        pw_m.append(pmul(pw_m[-1], one_m))
-    for i, c in enumerate(p):
-        out = padd(out, pscale(pmul(pw_p[i], pw_m[n - i]), c))
-    return out
-
-
-def schur_stable(p: Sequence[Any]) -> bool:
-    """Exact test that every root of ``p`` (ascending, in z) lies strictly inside the unit circle."""
-    q = trim(to_exact(p))
-    if len(q) == 1:
-        return q[0] != 0
-    if sum(c * (-1) ** i for i, c in enumerate(q)) == 0:  # a root at z = -1: the Cayley map loses a degree
-        return False
-    return is_hurwitz(cayley(q))
+__all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledResponse", "loop_fractions"]
 
 
 # -------------------------------------------------------------- responses
@@ -276,13 +166,6 @@ def loop_fractions(ev: Any, s: Any, hold: Any, z_n: Any, plant: Any, sensors: Se
     for sensor in sensors:
         out[f"T:{sensor}"] = (k * hA * ev(_PATH_OF[sensor]), pc)
     return out
-
-
-def loop_responses(ev: Any, s: Any, hold: Any, z_n: Any, plant: Any, sensors: Sequence[str],
-                   which: Sequence[str] = ("H", "Z")) -> dict[str, Any]:
-    """:func:`loop_fractions` divided out: the responses themselves."""
-    return {key: n / d for key, (n, d) in loop_fractions(ev, s, hold, z_n, plant, sensors, which).items()}
-
 
 # -------------------------------------------------------------------- loop
 
@@ -591,275 +474,6 @@ class SampledLoop:
             return (num - sh * den) * conj(den)
 
         return make_expansion([self], [(which,)], combine, order=order)
-
-
-def _z_series_at(c: float, t0: Any, n: int) -> tuple[Any, Any, Any, Any, Any]:
-    """At ``theta = c + t0 + t``: ``z_c - 1``, ``z_c = exp(jc)``, ``t0 + t``, ``z - z_c`` and theta, as arb series in t."""
-    import flint
-
-    acb = flint.acb
-    zc1 = acb(0, c).expm1()
-    zc = zc1 + 1
-    dt = flint.acb_series([acb(t0), 1], prec=n)
-    dz = zc * _expm1_series(acb(0, 1) * dt, n)
-    return zc1, zc, dt, dz, dt + c
-
-
-def _z_poly_series(p_delta: Sequence[Any], zc1: Any, dz: Any, n: int) -> Any:
-    """A polynomial given in powers of ``z - 1`` (acb), at ``z = z_c + dz``: re-centred at ``z_c``, then Horner."""
-    import flint
-
-    p = _shifted(p_delta, zc1)
-    acc = flint.acb_series([p[-1]], prec=n)
-    for cc in p[-2::-1]:
-        acc = acc * dz + cc
-    return acc
-
-
-def _shifted(p: Sequence[Any], d: Any) -> list[Any]:
-    """Coefficients of ``p(w + d)`` in powers of w, in ball arithmetic."""
-    q = list(p)
-    for i in range(len(q) - 1):
-        for k in range(len(q) - 2, i - 1, -1):
-            q[k] = q[k] + d * q[k + 1]
-    return q
-
-
-def make_expansion(loops: Sequence[SampledLoop], keys: Sequence[Sequence[str]], combine: Any, *, order: int = 10) -> Any:
-    """``expand(c, a, b)`` for :func:`sea_tune.exact.interval.certify_nonnegative`, of a function of several loops.
-
-    ``combine(fractions, conj)`` gets, for each loop, the dict of
-    :meth:`SampledLoop.fraction_series` (the ``keys`` asked for that loop) and
-    a conjugation for series in real t; it returns a series whose real part
-    is the function to certify. The expansion's coefficients are at the point
-    ``c``; its remainder bound is the next coefficient over ``[a, b]``.
-    """
-
-    def value(c: float, t0: Any, n: int) -> Any:
-        return combine([lp.fraction_series(c, t0, n, k) for lp, k in zip(loops, keys)], _conj_series)
-
-    return series_expansion(value, order=order)
-
-
-def _conj_series(f: Any) -> Any:
-    """The conjugate of an arb series in a real variable: conjugated coefficients."""
-    import flint
-
-    return flint.acb_series([x.conjugate() for x in f.coeffs()], prec=f.prec)
-
-
-def series_expansion(value: Any, *, order: int = 10) -> Any:
-    """``expand(c, a, b)`` for :func:`sea_tune.exact.interval.certify_nonnegative` from a series evaluator.
-
-    ``value(c, t0, n)`` returns ``F(c + t0 + t)`` as an arb series in t with
-    ``n`` terms, ``t0`` being 0 or a ball ``[-r, r]``. The expansion's
-    coefficients are those at the point ``c``; its remainder bound is the
-    next coefficient over ``[a, b]``.
-    """
-    import flint
-
-    acb = flint.acb
-
-    def coeffs(f: Any, n: int) -> list[Any]:
-        if f.prec < n:  # a series shorter than asked for would silently drop terms: refuse it
-            raise ValueError(f"internal: power series truncated to {f.prec} < {n} terms")
-        cs = list(f.coeffs())  # trailing coefficients that are exactly zero are not listed
-        return cs + [acb(0)] * (n - len(cs))
-
-    def expand(c: float, a: float, b: float) -> Expansion:
-        with _series_cap(order + 2):
-            cs = coeffs(value(c, flint.arb(0), order + 1), order + 1)
-            tail = None
-            if b > a:  # the next coefficient over [a, b], centred at its midpoint
-                m, r = 0.5 * (a + b), 0.5 * (b - a)
-                nxt = coeffs(value(m, flint.arb(0, r), order + 2), order + 2)[order + 1]
-                tail = abs(nxt) if nxt.is_finite() else None
-        return Expansion(cs, tail)
-
-    return expand
-
-
-# ------------------------------------------------- a port without a loop
-
-
-@dataclass(frozen=True)
-class SampledPort:
-    """A continuous port driven through a zero-order hold by a discrete controller that reads it; no loop.
-
-    The port's velocity ``v`` is imposed. The controller samples
-    ``y = G_y(s) v`` every ``T``, computes ``u_k = C(z) y_k``, and its output
-    is held and applied ``delay_samples`` samples later; the port's force is
-    ``F = G_0(s) v + G_u(s) u_held``. The measured signal does not depend on
-    the controller's output (no loop through the plant), as for a haptic
-    virtual wall (``G_0 = m s + b``, ``G_u = 1``, ``G_y = 1/s``,
-    ``C = K + B (z - 1)/(T z)``).
-
-    :meth:`passivity` decides ``Re Z >= margin`` on a band for the
-    fundamental response ``Z = G_0 + G_u hold e^{-jwnT} C(e^{jwT}) G_y``
-    with the ball-arithmetic certificate that proves the SEA loops
-    (:func:`sea_tune.exact.interval.certify_nonnegative` on
-    ``Re(N conj D)``, ``N`` and ``D`` entire). With no loop this fundamental is
-    exact for sinusoidal velocities below the Nyquist frequency; it is not the
-    passivity of the sampled-data port for every velocity, which also couples
-    each frequency with its aliases (README, "The implementation model").
-
-    Parameters
-    ----------
-    g0, gu, gy : (list, list)
-        ``(num, den)`` in ascending powers of s.
-    controller : (list, list)
-        ``(num, den)`` of ``C`` in ascending powers of z.
-    period_s : float
-        Sample period T, s.
-    delay_samples : int
-        Whole samples of delay after the hold.
-    """
-
-    g0: tuple[Sequence[Any], Sequence[Any]]
-    gu: tuple[Sequence[Any], Sequence[Any]]
-    gy: tuple[Sequence[Any], Sequence[Any]]
-    controller: tuple[Sequence[Any], Sequence[Any]]
-    period_s: float
-    delay_samples: int = 0
-
-    @property
-    def valid_below_hz(self) -> float:
-        """The Nyquist frequency, Hz."""
-        return 0.5 / self.period_s
-
-    def _parts(self, ev_s: Any, ev_z: Any, hold: Any, delay: Any) -> tuple[Any, Any]:
-        """``Z = N / D`` with ``D = d_0 d_u d_y d_C`` and N to match: no division, generic in the number type.
-
-        ``ev_s(i, p)`` evaluates the i-th polynomial in s, ``ev_z(i, p)`` the i-th in z.
-        """
-        (n0, d0), (nu, du), (ny, dy) = ((ev_s(2 * i, g[0]), ev_s(2 * i + 1, g[1])) for i, g in enumerate((self.g0, self.gu, self.gy)))
-        nc, dc = (ev_z(i, p) for i, p in enumerate(self.controller))
-        return n0 * du * dy * dc + d0 * nu * ny * nc * hold * delay, d0 * du * dy * dc
-
-    def fractions(self, w: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``N`` and ``D`` of the fundamental response ``Z = N / D`` at ``w`` rad/s (complex arrays)."""
-        w = np.asarray(w, float)
-        th = w * self.period_s
-        zm1 = -2 * np.sin(th / 2) ** 2 + 1j * np.sin(th)  # exp(j theta) - 1 without cancellation
-        ev = lambda p, x: np.polyval(np.asarray([float(c) for c in p][::-1]), x)  # noqa: E731
-        z_delta = [[float(c) for c in taylor_shift([Q(x) for x in p])] for p in self.controller]
-        return self._parts(lambda i, p: ev(p, 1j * w), lambda i, p: ev(z_delta[i], zm1), _hold(th),
-                           np.exp(-1j * th * self.delay_samples))
-
-    def Z(self, w: Any) -> np.ndarray:
-        """The fundamental response at ``w`` rad/s (complex array)."""
-        num, den = self.fractions(w)
-        return num / den
-
-    def passivity(self, band_hz: tuple[float, float] | None = None, margin: float = 0.0, budget: int = 4000) -> IntervalVerdict:
-        """Prove ``Re Z >= margin`` on ``band_hz`` (default ``[0, Nyquist]``), or a point where it fails.
-
-        Every coefficient is taken as the exact rational of its value. The
-        verdict's points are in ``theta = w T`` (``witness / (2 pi T)`` is in Hz).
-        """
-        import flint
-
-        acb = flint.acb
-        lo_hz, hi_hz = band_hz if band_hz is not None else (0.0, self.valid_below_hz)
-        s_polys = [[acb(arb_of(Q(c))) for c in p] for g in (self.g0, self.gu, self.gy) for p in g]
-        z_polys = [[acb(arb_of(c)) for c in taylor_shift([Q(x) for x in p])] for p in self.controller]
-        inv_t, sh, n_del = arb_of(1 / Q(self.period_s)), arb_of(margin), self.delay_samples
-
-        def value(c: float, t0: Any, n: int) -> Any:
-            zc1, zc, dt, dz, th = _z_series_at(c, t0, n)
-            s = acb(0, 1) * th * inv_t
-
-            def horner(i: int, _: Any) -> Any:
-                p = s_polys[i]
-                acc = flint.acb_series([p[-1]], prec=n)
-                for cc in p[-2::-1]:
-                    acc = acc * s + cc
-                return acc
-
-            delay = zc ** (-n_del) * (acb(0, -n_del) * dt).exp()
-            num, den = self._parts(horner, lambda i, _: _z_poly_series(z_polys[i], zc1, dz, n), _hold_point_series(th, n), delay)
-            return (num - sh * den) * _conj_series(den)
-
-        def values(th: np.ndarray) -> np.ndarray:
-            num, den = self.fractions(th / self.period_s)
-            return (num * np.conj(den)).real - margin * np.abs(den) ** 2
-
-        scale = TWO_PI * self.period_s
-        at_lo = None
-        if lo_hz == 0.0:  # N, D real at DC (s = 0, z = 1, hold 1): Re(N conj D) - m |D|^2 = (N - m D) D
-            n0, d0 = self._parts(lambda i, p: Q(p[0]), lambda i, p: sum((Q(x) for x in p), Q(0)), Q(1), Q(1))
-            at_lo = (n0 - Q(margin) * d0) * d0
-        return certify_nonnegative(series_expansion(value), values, lo_hz * scale, hi_hz * scale, value_at_lo=at_lo,
-                                   even_at_lo=lo_hz == 0.0, budget=budget)
-
-
-@dataclass(frozen=True)
-class _ArbPlant:
-    inertia: Any
-    damping: Any
-    stiffness: Any
-
-
-def _hold(th: np.ndarray) -> np.ndarray:
-    """``(1 - exp(-j theta))/(j theta)``, the zero-order hold at ``theta = w T`` (1 at DC)."""
-    th = np.asarray(th, float)
-    small = np.abs(th) < _SMALL_THETA
-    safe = np.where(small, 1.0, th)
-    exact = (1 - np.exp(-1j * safe)) / (1j * safe)
-    series = 1 - 1j * th / 2 - th * th / 6 + 1j * th**3 / 24
-    return np.where(small, series, exact)
-
-
-@contextmanager
-def _series_cap(n: int) -> Iterator[None]:
-    """python-flint truncates power series to ``ctx.cap`` terms (10 by default): raise it for the duration."""
-    import flint
-
-    old = flint.ctx.cap
-    flint.ctx.cap = max(old, n)
-    try:
-        yield
-    finally:
-        flint.ctx.cap = old
-
-
-def _expm1_series(x: Any, n: int) -> Any:
-    """Jets of ``exp(x) - 1``, the constant term from arb's expm1 (no cancellation near 0)."""
-    import flint
-
-    cs = list(x.exp().coeffs())
-    cs += [flint.acb(0)] * (n - len(cs))
-    xc = x.coeffs()  # empty for the zero series
-    return flint.acb_series([(xc[0] if xc else flint.acb(0)).expm1(), *cs[1:n]], prec=n)
-
-
-def _hold_point_series(th: Any, n: int) -> Any:
-    """Taylor coefficients of the hold ``(1 - exp(-j theta))/(j theta)`` for a series ``th = c + t``.
-
-    Away from 0 by division; where the (ball) centre ``c`` may be 0, from the
-    power series of the hold in ``th`` with a tail bound, so there is no
-    removable singularity to divide through.
-    """
-    import flint
-
-    acb = flint.acb
-    I = acb(0, 1)
-    c0 = th.coeffs()[0] if th.coeffs() else acb(0)
-    if not c0.contains(0):
-        return -_expm1_series(-I * th, n) / (I * th)
-    if c0 == 0:  # at theta = 0 exactly the coefficients are (-j)^k / (k + 1)!
-        return flint.acb_series([(-I) ** k / math.factorial(k + 1) for k in range(n)], prec=n)
-    # |c| <= rad <= 1: every Taylor coefficient of order k < n of the tail beyond degree M is at most
-    # sum_{m > M} C(m, k) rad^(m - k) / (m + 1)! <= sum_{m > M} 2^m / (m + 1)!  (C(m, k) <= 2^m)
-    rad = float(abs(c0).upper())
-    if rad > 1:  # pragma: no cover - a ball holding 0 is near 0
-        raise ValueError("hold series: ball too wide")
-    M = 60
-    acc = flint.acb_series([acb(1) / math.factorial(M + 1)], prec=n)
-    for mm in range(M - 1, -1, -1):
-        acc = acc * (-I * th) + acb(1) / math.factorial(mm + 1)
-    tail = flint.arb(0, 2 * 2.0 ** (M + 1) / math.factorial(M + 2))
-    return acc + flint.acb_series([acb(tail, tail)] * n, prec=n)
 
 
 def _ratio(a: Any, b: Any) -> float:

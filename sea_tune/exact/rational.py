@@ -17,7 +17,7 @@ from gmpy2 import mpq as Q
 
 from ..errors import ParameterError
 
-__all__ = ["Q", "QPoly", "exact", "is_exact", "lift", "to_exact"]
+__all__ = ["Q", "QPoly", "exact", "is_exact", "lift", "mpf_to_q", "to_exact"]
 
 _EXACT_TYPE = type(Q(1))
 #: an exact polynomial: ascending coefficients, trailing zeros trimmed
@@ -87,3 +87,12 @@ def to_exact(c: Sequence[Any], what: str = "polynomial") -> QPoly:
     while len(out) > 1 and out[-1] == 0:
         out.pop()
     return out
+
+
+def mpf_to_q(x: Any) -> Any:
+    """An mpmath number as the exact rational of its binary value."""
+    import mpmath
+
+    sign, man, exp, _ = mpmath.mpf(x)._mpf_  # man_exp would drop the sign
+    q = Q(int(man)) * (Q(2) ** exp if exp >= 0 else 1 / Q(2) ** (-exp))
+    return -q if sign else q

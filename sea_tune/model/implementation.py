@@ -2,7 +2,8 @@
 
 This module is the one description of the discrete-time controller. The
 analysis (:mod:`sea_tune.analysis.sampled`), the time-domain test bench and
-the firmware export all take it from here.
+the firmware export all take it from here; the plant's side of the sampled
+loop (the zero-order hold) is :mod:`sea_tune.model.zoh`.
 
 **The implementation model** (the paper's Section 4, "Controller implementation"):
 
@@ -47,6 +48,7 @@ from typing import Any
 
 from .. import _validate as v
 from ..errors import ParameterError
+from ..exact.discrete import binomial_substitute
 from ..exact.poly import Poly, padd, pmul, pscale
 from ..exact.rational import Q, is_exact, lift
 from ..units import hz_to_rad
@@ -263,9 +265,9 @@ def tustin(num: Sequence[Any], den: Sequence[Any], T: Any, *, delta: bool = Fals
     """Bilinear transform of a proper ``num(s)/den(s)``, without pre-warping.
 
     Substitutes ``s = (2/T)(z - 1)/(z + 1)`` and clears ``(z + 1)^n``, with
-    ``n = deg den``. Returns ascending coefficients in z (or, with
-    ``delta=True``, in ``w = z - 1``: ``s = (2/T) w/(w + 2)``), the
-    denominator monic. Generic in the coefficient type (floats, symbols,
+    ``n = deg den`` (:func:`~sea_tune.exact.discrete.binomial_substitute`).
+    Returns ascending coefficients in z (or, with ``delta=True``, in
+    ``w = z - 1``: ``s = (2/T) w/(w + 2)``), the denominator monic. Generic in the coefficient type (floats, symbols,
     rationals).
 
     The delta basis is the one to compute in floating point: the poles of a
@@ -285,19 +287,14 @@ def tustin(num: Sequence[Any], den: Sequence[Any], T: Any, *, delta: bool = Fals
         raise ParameterError("tustin: the block is improper (numerator degree above the denominator's)")
     c = lift(2.0, T) / T
     zm1, zp1 = ([0, 1], [2, 1]) if delta else ([-1, 1], [1, 1])
-    pw_m = [[1]]
-    pw_p = [[1]]
-    for _ in range(n):
-        pw_m.append(pmul(pw_m[-1], zm1))
-        pw_p.append(pmul(pw_p[-1], zp1))
 
     def sub(p: Sequence[Any]) -> Poly:
-        out: Poly = [0] * (n + 1)
-        ci: Any = 1
-        for i, pi in enumerate(p):
-            out = padd(out, pscale(pmul(pw_m[i], pw_p[n - i]), pi * ci))
+        scaled: Poly = []
+        ci: Any = 1  # p_i c^i, the powers of c formed by repeated multiplication
+        for pi in p:
+            scaled.append(pi * ci)
             ci = ci * c
-        return out
+        return binomial_substitute(scaled, zm1, zp1, n)
 
     nz, dz = sub(num), sub(den)
     lead = dz[-1]

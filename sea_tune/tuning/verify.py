@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis.metrics import loop_noise_rms, total_noise_rms
-from ..analysis.sampled import SampledLoop, make_expansion
+from ..analysis.sampled import SampledLoop
+from ..analysis.series import make_expansion
 from ..design.rules import closed_loop
 from ..exact.interval import arb_of, certify_nonnegative
 from ..exact.passivity import is_hurwitz, nonnegative_on_interval

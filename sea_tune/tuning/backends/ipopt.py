@@ -29,7 +29,10 @@ import numpy as np
 
 from ...analysis.metrics import total_noise_rms
 from ...analysis.report import ControllerReport, report
-from ...analysis.sampled import SampledLoop, _hold, cayley_delta, delta_power, loop_fractions, zoh_plant_delta
+from ...analysis.sampled import SampledLoop, loop_fractions
+from ...analysis.series import hold as _hold
+from ...exact.discrete import cayley_delta, delta_power
+from ...model.zoh import zoh_plant_delta
 from ...design.rules import closed_loop
 from ...exact.poly import padd, peval, pmul, pscale, routh_column
 from ...model.implementation import DiscreteLaw, SampledOps

@@ -1,0 +1,78 @@
+"""Exact discrete-time algebra: the binomial substitution behind Tustin and Cayley, and Schur stability.
+
+Polynomials are ascending coefficient lists (see :mod:`sea_tune.exact.poly`),
+in z or in the delta variable ``w = z - 1``. Everything but
+:func:`schur_stable` is generic in the coefficient type (floats, exact
+rationals, CasADi symbols): only ``+``, ``-`` and ``*`` are used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from .passivity import is_hurwitz
+from .poly import Poly, padd, pmul, pscale, trim
+from .rational import to_exact
+
+__all__ = ["binomial_substitute", "cayley", "cayley_delta", "delta_power", "schur_stable"]
+
+
+def binomial_substitute(p: Sequence[Any], top: Sequence[Any], bottom: Sequence[Any], n: int | None = None) -> Poly:
+    """``sum_i p_i top^i bottom^(n - i)``: ``p(x)`` at ``x = top/bottom``, cleared by ``bottom^n``.
+
+    Parameters
+    ----------
+    p : sequence
+        Ascending coefficients of ``p(x)``, at most ``n + 1`` of them.
+    top, bottom : sequence
+        The two polynomials of the substitution (ascending), usually of degree 1.
+    n : int, optional
+        The power of ``bottom`` that clears the fractions; default ``deg p``.
+
+    Returns
+    -------
+    list
+        Ascending coefficients. The terms are summed in increasing ``i``, each
+        ``p_i`` scaling the product ``top^i bottom^(n - i)`` (the order that
+        :func:`cayley`, :func:`cayley_delta` and
+        :func:`~sea_tune.model.implementation.tustin` rely on for their
+        floating-point results).
+    """
+    n = len(p) - 1 if n is None else n
+    pw_top, pw_bottom = [[1]], [[1]]
+    for _ in range(n):
+        pw_top.append(pmul(pw_top[-1], top))
+        pw_bottom.append(pmul(pw_bottom[-1], bottom))
+    out: Poly = [0] * (n + 1)
+    for i, c in enumerate(p):
+        out = padd(out, pscale(pmul(pw_top[i], pw_bottom[n - i]), c))
+    return out
+
+
+def delta_power(n: int) -> Poly:
+    """``z^n = (1 + w)^n`` in powers of ``w = z - 1``."""
+    out: Poly = [1]
+    for _ in range(n):
+        out = pmul(out, [1, 1])
+    return out
+
+
+def cayley(p: Sequence[Any]) -> Poly:
+    """``(1 - w)^N p((1 + w)/(1 - w))``: Schur polynomials in z map to Hurwitz polynomials in w."""
+    return binomial_substitute(p, [1, 1], [1, -1])
+
+
+def cayley_delta(p: Sequence[Any]) -> Poly:
+    """:func:`cayley` of a polynomial given in ``w = z - 1``: ``(1 - v)^N p(2v / (1 - v))``."""
+    return binomial_substitute(p, [0, 2], [1, -1])
+
+
+def schur_stable(p: Sequence[Any]) -> bool:
+    """Exact test that every root of ``p`` (ascending, in z) lies strictly inside the unit circle."""
+    q = trim(to_exact(p))
+    if len(q) == 1:
+        return q[0] != 0
+    if sum(c * (-1) ** i for i, c in enumerate(q)) == 0:  # a root at z = -1: the Cayley map loses a degree
+        return False
+    return is_hurwitz(cayley(q))
