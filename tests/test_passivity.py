@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as hs
 
 from sea_tune import certify
-from sea_tune.exact.passivity import is_hurwitz, nonnegative_on_halfline
+from sea_tune.exact.sign import is_hurwitz, nonnegative_on_halfline
 from sea_tune.exact.poly import re_product_conj
 
 
@@ -169,7 +169,7 @@ def test_random_real_pole_zero_impedances_agree_with_dense_grid(zeros, poles, ga
     ],
 )
 def test_nonnegative_on_interval(r, lo, hi, expected):
-    from sea_tune.exact.passivity import nonnegative_on_interval
+    from sea_tune.exact.sign import nonnegative_on_interval
 
     assert nonnegative_on_interval(r, lo, hi) == expected
 
@@ -200,7 +200,7 @@ def test_certify_handles_extreme_coefficients_and_minimum_at_infinity():
 
 
 def test_interval_order_checked():
-    from sea_tune.exact.passivity import nonnegative_on_interval
+    from sea_tune.exact.sign import nonnegative_on_interval
 
     with pytest.raises(ValueError, match="lo > hi"):
         nonnegative_on_interval([-1, 1], 3, 2)

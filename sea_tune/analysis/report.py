@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from .._io import json_safe
-from ..exact.passivity import PassivityCertificate, certify, is_hurwitz
+from ..exact.passivity import PassivityCertificate, certify
+from ..exact.sign import is_hurwitz
 from ..model.problem import Problem
 from ..units import TWO_PI
 from .loops import ClosedLoop

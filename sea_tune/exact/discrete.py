@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from .passivity import is_hurwitz
 from .poly import Poly, padd, pmul, pscale, trim
 from .rational import to_exact
+from .sign import is_hurwitz
 
 __all__ = ["binomial_substitute", "cayley", "cayley_delta", "delta_power", "schur_stable"]
 

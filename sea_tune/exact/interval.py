@@ -107,19 +107,9 @@ class IntervalVerdict:
     evaluations: int
 
 
-def certify_nonnegative(
-    expand: Expand,
-    values: Callable[[np.ndarray], np.ndarray],
-    lo: float,
-    hi: float,
-    *,
-    margin: float = 0.0,
-    grid: int = 512,
-    pieces: int = 8,
-    value_at_lo: Any = None,
-    even_at_lo: bool = False,
-    budget: int = 4000,
-) -> IntervalVerdict:
+def certify_nonnegative(expand: Expand, values: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *,
+                        margin: float = 0.0, grid: int = 512, pieces: int = 8, value_at_lo: Any = None,
+                        even_at_lo: bool = False, budget: int = 4000) -> IntervalVerdict:
     """Decide ``Re F(x) >= margin`` for every ``x`` in ``[lo, hi]``, rigorously.
 
     Parameters
@@ -146,65 +136,111 @@ def certify_nonnegative(
     budget : int
         At most this many expansions; beyond it the answer is undecided.
     """
-
     if not lo < hi:
         raise ValueError(f"certify_nonnegative: need lo < hi, got [{lo}, {hi}]")
     m = arb_of(margin)
+    xs, vals = _prescreen(values, lo, hi, grid)
+    finite = np.isfinite(vals)
+    i_min = int(np.argmin(np.where(finite, vals, np.inf))) if finite.any() else 0
+    search = _Search(expand, [float(vals[i_min]) if finite.any() else math.nan, float(xs[i_min])])
+    if finite.any() and vals[i_min] < margin:  # 1. a witness, if the float screen sees one
+        witness = _witness(search, values, xs, i_min, m)
+        if witness is not None:
+            return witness
+    lo_exact = None if value_at_lo is None else arb_of(value_at_lo)
+    even_lo = lo if even_at_lo and lo_exact is not None else None
+    # 2. branch and bound, the intervals holding the smallest float values first
+    return _branch_and_bound(search, _first_partition(lo, hi, pieces, xs, vals), m, even_lo, lo_exact, budget)
+
+
+@dataclass
+class _Search:
+    """The state of one :func:`certify_nonnegative`: its expansions so far, and the smallest value seen ``[value, x]``."""
+
+    expand: Expand
+    best: list[float]
+    evals: int = 0
+
+    def expansion(self, c: float, a: float, b: float) -> Expansion | None:
+        """:func:`_safe` ``expand(c, a, b)``, counted against the budget."""
+        self.evals += 1
+        return _safe(self.expand, c, a, b)
+
+    def verdict(self, ok: bool | None) -> IntervalVerdict:
+        """The verdict without a witness, reporting the smallest value seen."""
+        return IntervalVerdict(ok, *self.best, None, self.evals)
+
+
+def _prescreen(values: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, grid: int) -> tuple[np.ndarray, np.ndarray]:
+    """The float pre-screen: ``Re F`` on a grid dense near ``lo`` and even across ``[lo, hi]``."""
     span = hi - lo
     xs = np.unique(np.concatenate([lo + span * np.logspace(-6, 0, grid // 2), np.linspace(lo, hi, grid // 2 + 1)]))
     with np.errstate(all="ignore"):
         vals = np.asarray(values(xs), float)
-    finite = np.isfinite(vals)
-    i_min = int(np.argmin(np.where(finite, vals, np.inf))) if finite.any() else 0
-    best = [float(vals[i_min]) if finite.any() else math.nan, float(xs[i_min])]
-    evals = 0
+    return xs, vals
 
-    def point(x: float) -> Any:
-        """Re F(x) as a ball, or None."""
-        nonlocal evals
-        evals += 1
-        e = _safe(expand, x, x, x)
-        return None if e is None else e.coeffs[0].real
 
-    # 1. a witness, if the float screen sees one
-    if finite.any() and vals[i_min] < margin:
-        for x in (float(xs[i_min]), _golden_min(values, xs, i_min)):
-            gx = point(x)
-            if gx is not None and gx < m:  # arb: True only if the whole ball is below m
-                return IntervalVerdict(False, float(gx.mid()), x, x, evals)
-    # 2. branch and bound, the intervals holding the smallest float values first
+def _witness(search: _Search, values: Callable[[np.ndarray], np.ndarray], xs: np.ndarray, i_min: int,
+             m: Any) -> IntervalVerdict | None:
+    """A proved ``Re F < m`` at the float screen's minimum or at its golden-section refinement, or None."""
+    for x in (float(xs[i_min]), _golden_min(values, xs, i_min)):
+        e = search.expansion(x, x, x)
+        gx = None if e is None else e.coeffs[0].real
+        if gx is not None and gx < m:  # arb: True only if the whole ball is below m
+            return IntervalVerdict(False, float(gx.mid()), x, x, search.evals)
+    return None
+
+
+def _first_partition(lo: float, hi: float, pieces: int, xs: np.ndarray, vals: np.ndarray) -> list[tuple[float, float]]:
+    """The first intervals, ordered so that ``pop()`` takes the one holding the smallest float value first."""
+    span = hi - lo
     edges = np.unique(np.concatenate([lo + span * np.logspace(-6, 0, pieces // 2 + 1), np.linspace(lo, hi, pieces // 2 + 1)]))
     stack = [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
     worst = [np.min(vals[(xs >= a) & (xs <= b)], initial=np.inf) for a, b in stack]
-    stack = [stack[i] for i in np.argsort(worst)[::-1]]  # pop() takes the smallest first
-    lo_exact = None if value_at_lo is None else arb_of(value_at_lo)
+    return [stack[i] for i in np.argsort(worst)[::-1]]
+
+
+def _branch_and_bound(search: _Search, stack: list[tuple[float, float]], m: Any, even_lo: float | None, lo_exact: Any,
+                      budget: int) -> IntervalVerdict:
+    """Prove each interval on ``stack`` or bisect it, until all are proved, a witness is found or the budget is spent.
+
+    ``even_lo`` is the left end where ``Re F`` is even with the exact value
+    ``lo_exact`` (None: no such end).
+    """
     while stack:
-        if evals >= budget:
-            return IntervalVerdict(None, *best, None, evals)
+        if search.evals >= budget:
+            return search.verdict(None)
         a, b = stack.pop()
-        if a == lo and even_at_lo and lo_exact is not None:
-            e = _safe(expand, lo, lo, b)
-            evals += 1
+        if a == even_lo:
+            e = search.expansion(a, a, b)
             if e is not None and _even_bound(e, lo_exact, b - a) >= m:
                 continue
         else:
-            c, r = 0.5 * (a + b), 0.5 * (b - a)
-            e = _safe(expand, c, a, b)
-            evals += 1
-            if e is not None:
-                g0 = e.coeffs[0].real
-                if float(g0.mid()) < best[0] or not math.isfinite(best[0]):
-                    best = [float(g0.mid()), c]
-                if g0 < m:
-                    return IntervalVerdict(False, float(g0.mid()), c, c, evals)
-                if _lower_bound(e, r) >= m:
-                    continue
+            proved = _prove_centred(search, a, b, m)
+            if isinstance(proved, IntervalVerdict):
+                return proved
+            if proved:
+                continue
         if b - a <= 4 * math.ulp(max(abs(a), abs(b), 1e-300)):
-            return IntervalVerdict(None, *best, None, evals)  # cannot split further
+            return search.verdict(None)  # cannot split further
         mid = 0.5 * (a + b)
         stack.append((mid, b))
         stack.append((a, mid))
-    return IntervalVerdict(True, *best, None, evals)
+    return search.verdict(True)
+
+
+def _prove_centred(search: _Search, a: float, b: float, m: Any) -> bool | IntervalVerdict:
+    """``Re F >= m`` on ``[a, b]`` from the expansion at its midpoint: proved (True), not (False), or a witness there."""
+    c, r = 0.5 * (a + b), 0.5 * (b - a)
+    e = search.expansion(c, a, b)
+    if e is None:
+        return False
+    g0 = e.coeffs[0].real
+    if float(g0.mid()) < search.best[0] or not math.isfinite(search.best[0]):
+        search.best = [float(g0.mid()), c]
+    if g0 < m:
+        return IntervalVerdict(False, float(g0.mid()), c, c, search.evals)
+    return bool(_lower_bound(e, r) >= m)
 
 
 def _safe(expand: Expand, c: float, a: float, b: float) -> Expansion | None:

@@ -1,7 +1,7 @@
 """Floating-point root finding and extrema of polynomial ratios in ``x = w**2``.
 
 These locate margins and crossings quickly; every verdict that matters is
-then decided exactly (:mod:`sea_tune.exact.passivity`).
+then decided exactly (:mod:`sea_tune.exact.sign`, :mod:`sea_tune.exact.passivity`).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from ..analysis.sampled import SampledLoop
 from ..analysis.series import make_expansion
 from ..design.rules import closed_loop
 from ..exact.interval import arb_of, certify_nonnegative
-from ..exact.passivity import is_hurwitz, nonnegative_on_interval
+from ..exact.sign import is_hurwitz, nonnegative_on_interval
 from ..exact.poly import Poly, peval, psub
 from ..exact.rational import Q, to_exact
 from ..exact.roots import ratio_extrema
