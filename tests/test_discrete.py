@@ -1,4 +1,4 @@
-"""One binomial substitution behind Tustin and Cayley, and one discrete characteristic polynomial.
+"""One binomial substitution behind Tustin and Cayley, one discrete characteristic polynomial, one law in two forms.
 
 Each routine is checked against the formula it replaced (written out here as
 the reference), on random exact-rational polynomials and, for bit-identity of
@@ -11,13 +11,15 @@ import random
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import pytest
 
 import sea_tune as st
 from sea_tune.analysis.sampled import SampledLoop
 from sea_tune.exact.discrete import binomial_substitute, cayley, cayley_delta, delta_power
-from sea_tune.exact.poly import padd, pmul, pscale, pshift, trim
+from sea_tune.exact.poly import padd, peval, pmul, pscale, pshift, trim
 from sea_tune.exact.rational import Q
+from sea_tune.model.controllers import gains_mapping
 from sea_tune.model.implementation import tustin
 from sea_tune.model.zoh import discrete_char_poly, zoh_plant, zoh_plant_delta
 
@@ -118,3 +120,19 @@ def test_discrete_char_poly_is_the_loops_characteristic(name: str) -> None:
     assert discrete_char_poly(law, (a, nd, nq), k, delta=True) == old
     assert trim(discrete_char_poly(loop._exact_law, zoh_plant(prob.plant, loop._exact_law.period_s, exact=True), Q(k))) \
         == loop.characteristic()
+
+
+@pytest.mark.parametrize("name", ["fsft", "fsfm", "cpid", "pd", "mrac", "pd-dob", "fsft-dob", "pd-af", "fsft-af", "cpid-af"])
+def test_block_form_read_continuously_is_the_polynomial_law(name: str) -> None:
+    """``Controller.continuous_paths`` equals the RST law: d = N_d/(L_f L), t = N_t/L, q = N_q/L, a = N_a/L."""
+    prob = st.default_problem().ideal()
+    ctrl = st.get_controller(name)
+    gains = st.analytic_gains(name, prob)
+    paths = ctrl.continuous_paths(prob.plant, gains)
+    law = ctrl.law(prob.plant, gains_mapping(gains))
+    s = 1j * 2 * np.pi * np.logspace(-1, 3, 25)
+    want = {"d": (law.Nd, pmul(law.Lf, law.L)), "t": (law.Nt, law.L), "q": (law.Nq, law.L), "a": (law.Na, law.L)}
+    for key, frac in paths.items():
+        got = peval(frac.num, s) / peval(frac.den_poly(), s)
+        ref = peval(want[key][0], s) / peval(want[key][1], s)
+        assert np.allclose(got, ref, rtol=1e-9, atol=1e-12 * np.max(np.abs(ref), initial=1.0)), key

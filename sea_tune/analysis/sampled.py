@@ -6,30 +6,26 @@ sinusoidal excitation below the Nyquist frequency, with the discrete
 controller at ``z = exp(jwT)``, the zero-order hold
 ``G_h = (1 - exp(-jwT))/(jwT)`` and the delay ``z^-n``. The torque feedback
 sees the held command through the plant discretised with the zero-order
-hold, so the hold's images that the sampled feedback folds back are in it
-(:func:`loop_fractions` has the formulas). The simpler fundamental, the
-plant at ``jw`` times ``G_h`` in place of that, is off by up to 1.3 % and
-1 degree below 100 Hz at 1 kHz for FSFm, whose motor-velocity feedback is
-unfiltered (at most 0.16 % and 0.07 degree for the others).
-
+hold (:mod:`sea_tune.model.zoh`), so the hold's images that the sampled
+feedback folds back are in it (:func:`loop_fractions` has the formulas).
 It is valid below the Nyquist frequency and leaves out aliasing in what a
-log at the controller rate sees: the images of the output torque. Against
-sine identifications from the samples of a linear simulation
-(``tests/test_implementation.py``) it agrees within 5e-5 and 1.3e-3 degree
-below ``sample_hz / 20`` and 6.5e-4 and 0.01 degree up to ``sample_hz / 10``,
-for every controller of the paper.
+log at the controller rate sees: the images of the output torque. How it
+compares with the simpler fundamental and with simulation is in
+``docs/design-notes.md``.
 
 **Stability** is decided exactly on the discrete-time loop: the plant
 discretised with the zero-order hold (its matrix exponential computed to 50
 digits by mpmath and taken as exact rationals), the controller with exact
 rational coefficients, and the delay. The characteristic polynomial is
 mapped to the left half-plane by the Cayley transform ``z = (1 + w)/(1 - w)``
-and tested by Routh's criterion in exact arithmetic. The only inexact step is
+and tested by Routh's criterion in exact arithmetic
+(:func:`sea_tune.exact.discrete.schur_stable`). The only inexact step is
 the 50-digit rounding of ``exp(AT)``.
 
 **Passivity** of Z on ``[0, f_p]`` is proved with ball arithmetic
 (:func:`sea_tune.exact.interval.certify_nonnegative`) on the fundamental
-response, from the exact rational controller coefficients: no grid decides it.
+response, from the exact rational controller coefficients, expanded as arb
+series (:mod:`sea_tune.analysis.series`): no grid decides it.
 
 **Noise** follows the sampling: white noise of standard deviation sigma on
 each sample has a flat one-sided PSD ``sigma^2 / f_N`` up to the Nyquist

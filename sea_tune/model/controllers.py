@@ -1,4 +1,4 @@
-"""The paper's torque controllers, their analytic tuning and their closed loops.
+"""The paper's torque controllers: their laws, written once, and their closed loops.
 
 Every controller is a linear control law written once in a common polynomial
 (RST) form,
