@@ -4,7 +4,8 @@ The public API:
 
 * :func:`load_problem`, :func:`default_problem`, :class:`Problem`
 * :data:`CONTROLLERS`, :func:`get_controller` and the gains types
-* :func:`closed_loop`, :func:`analytic_gains`, :func:`analyze`, :func:`report`
+* :func:`closed_loop` (a :class:`Loop`, whose ``response()`` is a :class:`FrequencyResponse`),
+  :func:`analytic_gains`, :func:`analyze`, :func:`summarize` (a :class:`LoopSummary`)
 * :func:`certify`, :func:`certify_controller`, :func:`alpha_max`
 * :func:`solve`, :class:`TuneSpec`, :class:`TuneResult`, :class:`Status` (the optimisation tuner)
 * :func:`front`, :class:`FrontSpec`, :class:`Front` (trade-off fronts), :func:`robustness`, :class:`RobustnessReport`
@@ -27,11 +28,14 @@ from typing import Any
 _EXPORTS: dict[str, str] = {
     "alpha_max": "analysis.alpha",
     "ClosedLoop": "analysis.loops",
+    "FrequencyResponse": "analysis.loops",
+    "Loop": "analysis.loops",
+    "PassivityVerdict": "analysis.loops",
     "Rational": "analysis.loops",
     "certify_controller": "analysis.loops",
-    "AnalysisResult": "analysis.report",
-    "ControllerReport": "analysis.report",
-    "report": "analysis.report",
+    "AnalysisResult": "analysis.summary",
+    "LoopSummary": "analysis.summary",
+    "summarize": "analysis.summary",
     "analyze": "design.analyze",
     "analytic_gains": "design.rules",
     "closed_loop": "design.rules",
@@ -72,20 +76,28 @@ _EXPORTS: dict[str, str] = {
     "TuneSpec": "tuning.spec",
 }
 
+#: public names that are another public name: the summary's names before issue 14
+_ALIASES: dict[str, str] = {"ControllerReport": "LoopSummary"}
+
+#: public names that are a subpackage itself: ``report`` (figures), callable as the deprecated ``summarize``
+_SUBPACKAGES = ("report",)
+
 
 def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
+    if name in _SUBPACKAGES:  # importing it binds it here, as any subpackage
+        return importlib.import_module(f".{name}", __name__)
+    module = _EXPORTS.get(_ALIASES.get(name, name))
     if module is None:
         raise AttributeError(f"module 'sea_tune' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    value = getattr(importlib.import_module(f".{module}", __name__), _ALIASES.get(name, name))
     globals()[name] = value  # later look-ups are plain attribute reads
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+    return sorted(set(globals()) | set(__all__))
 
 
 __version__ = "0.1.0"
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted([*_EXPORTS, *_ALIASES, *_SUBPACKAGES])

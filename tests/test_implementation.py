@@ -50,7 +50,7 @@ def without_implementation(text: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def reports() -> dict[str, st.ControllerReport]:
+def reports() -> dict[str, st.LoopSummary]:
     """``sea-tune analyze`` of the nine controllers on the implementation model (about 7 s)."""
     return {r.name: r for r in st.analyze(PROB).controllers}
 

@@ -172,8 +172,12 @@ def test_every_public_name_resolves():
     import sea_tune
 
     for name in sea_tune.__all__:
-        home = importlib.import_module(f"sea_tune.{sea_tune._EXPORTS[name]}")
-        assert getattr(sea_tune, name) is getattr(home, name), name
+        if name in sea_tune._SUBPACKAGES:  # the name is the subpackage itself
+            assert getattr(sea_tune, name) is importlib.import_module(f"sea_tune.{name}"), name
+            continue
+        real = sea_tune._ALIASES.get(name, name)
+        home = importlib.import_module(f"sea_tune.{sea_tune._EXPORTS[real]}")
+        assert getattr(sea_tune, name) is getattr(home, real), name
     assert set(dir(sea_tune)) >= set(sea_tune.__all__)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         sea_tune.nope  # noqa: B018

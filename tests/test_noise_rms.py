@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import sea_tune as st
-from sea_tune.analysis.metrics import linear_band_nodes, loop_noise_rms
+from sea_tune.analysis.metrics import linear_band_nodes
 from sea_tune.design.rules import analytic_gains, closed_loop
 from sea_tune.errors import ParameterError
 from sea_tune.model.controllers import get_controller
@@ -48,7 +48,7 @@ def test_quadrature_matches_the_reports_integral(model, name):
     band = prob.analysis.noise_band_hz
     f, w = linear_band_nodes(band)
     assert w.sum() == pytest.approx(1.0, rel=1e-12)
-    exact = loop_noise_rms(loop, band, {s: prob.sensors.sigma(s) for s in loop.T})
+    exact = loop.noise_rms(band, {s: prob.sensors.sigma(s) for s in loop.T})
     for s, t in loop.T.items():
         sig = prob.sensors.sigma(s)
         quad = math.sqrt(float(np.sum(w * (t.mag(TWO_PI * f) * sig) ** 2)))

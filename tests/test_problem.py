@@ -142,7 +142,7 @@ def test_unknown_controller_lists_valid_names(name):
 
 def test_compositions_beyond_the_paper():
     for name in ("cpid-dob", "mrac-af", "fsfm-dob", "pd-af-dob"):
-        rep = st.report(st.closed_loop(name, st.default_problem().ideal()), st.default_problem().ideal())
+        rep = st.summarize(st.closed_loop(name, st.default_problem().ideal()), st.default_problem().ideal())
         assert rep.stable and rep.passive and rep.dc_gain == pytest.approx(1.0, abs=1e-12)
 
 

@@ -22,7 +22,7 @@ def test_dc_gain_one_and_stable(name, prob):
         cl = st.closed_loop(name, prob)
     except st.UnattainableTargetError:
         assume(False)  # inner loop not passive on its own: no alpha exists
-    rep = st.report(cl, prob)
+    rep = st.summarize(cl, prob)
     assert rep.dc_gain == pytest.approx(1.0, rel=1e-9)
     assert rep.stable
     assert np.all(cl.H.poles().real < 0)
@@ -44,7 +44,7 @@ def test_dc_gain_one_and_stable(name, prob):
 @given(prob=problems(with_cpid=False))
 def test_analytic_tuning_meets_bandwidth(name, prob):
     try:
-        rep = st.report(st.closed_loop(name, prob), prob)
+        rep = st.summarize(st.closed_loop(name, prob), prob)
     except st.UnattainableTargetError:
         assume(False)
     assert rep.bandwidth_hz == pytest.approx(prob.target.bandwidth_hz, rel=1e-6)

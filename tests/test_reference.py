@@ -59,7 +59,7 @@ def test_analytic_gains_match_notes(prob, name):
 
 @pytest.mark.parametrize("name", ANALYTIC)
 def test_analytic_tuning_reaches_30_hz(prob, name):
-    rep = st.report(st.closed_loop(name, prob), prob)
+    rep = st.summarize(st.closed_loop(name, prob), prob)
     assert rep.bandwidth_hz == pytest.approx(30.0, rel=1e-3)
     assert rep.stable and rep.passive
     assert rep.dc_gain == pytest.approx(1.0, abs=1e-12)
@@ -67,12 +67,12 @@ def test_analytic_tuning_reaches_30_hz(prob, name):
 
 def test_pd_resonance_peak(prob):
     # NOTES.md: PD resonance peak 1.175 dB
-    assert st.report(st.closed_loop("pd", prob), prob).resonance_peak_db == pytest.approx(1.175, abs=5e-4)
+    assert st.summarize(st.closed_loop("pd", prob), prob).resonance_peak_db == pytest.approx(1.175, abs=5e-4)
 
 
 def test_cascaded_pid_table2(prob):
     # NOTES.md: bandwidth 32.73 Hz, resonance peak 1.237 dB, passive with Re Z -> 0+ at w -> 0
-    rep = st.report(st.closed_loop("cpid", prob), prob)
+    rep = st.summarize(st.closed_loop("cpid", prob), prob)
     assert rep.bandwidth_hz == pytest.approx(32.73, abs=5e-3)
     assert rep.resonance_peak_db == pytest.approx(1.237, abs=5e-4)
     assert rep.passive

@@ -34,7 +34,7 @@ def test_cpid_default_meets_every_acceptance_figure(prob, cpid):
     assert cpid.status == "optimal" and cpid.success
     ref = st.closed_loop("cpid", prob)
     tuned = st.closed_loop("cpid", prob, cpid.gains)
-    rep, rrep = cpid.report, st.report(ref, prob)
+    rep, rrep = cpid.report, st.summarize(ref, prob)
     assert rep.bandwidth_hz == pytest.approx(30.0, rel=1e-2)
     # "no higher" to the tuner's documented 2 ppm (REF_RTOL): 2e-5 dB, far below the printed digits
     rtol = 2e-6 + 1e-9
@@ -188,7 +188,7 @@ def test_fsft_and_mrac_tune(prob):
         assert res.status == "optimal", (name, res.message)
         assert res.report.bandwidth_hz == pytest.approx(30.0, rel=1e-3)
         # no worse than the analytic design it starts from (same 200-point band mean)
-        assert res.report.impedance_db_mean <= st.report(st.closed_loop(name, prob), prob).impedance_db_mean + 1e-6
+        assert res.report.impedance_db_mean <= st.summarize(st.closed_loop(name, prob), prob).impedance_db_mean + 1e-6
 
 
 def test_cpid_convex_polish_keeps_certificate_and_does_not_lose(prob, cpid):

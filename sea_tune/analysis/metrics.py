@@ -1,11 +1,16 @@
-"""Scalar metrics of transfer functions: bandwidth, resonance peak, noise, mean impedance."""
+"""Scalar metrics of transfer functions: bandwidth, resonance peak, noise, mean impedance.
+
+These take one transfer function; a loop's metrics are the :class:`~sea_tune.analysis.loops.Loop`
+methods (``bandwidth_hz``, ``peak_db``, ``noise_rms``...), which pick the functions here that suit
+its model. So this module imports no loop type.
+"""
 
 from __future__ import annotations
 
 import math
 import warnings
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -13,12 +18,22 @@ from ..errors import ParameterError
 from ..exact.poly import abs2
 from ..exact.roots import normalised, positive_real_roots, ratio_extrema, x_scale_pow2
 from ..units import TWO_PI
-from .loops import Rational
-from .sampled import SampledLoop
 from .search import zoom_argmax, zoom_first
 
 
-def bandwidth(h: Rational) -> float:
+class RationalLike(Protocol):
+    """What the exact metrics read of a :class:`sea_tune.analysis.loops.Rational` (which imports this module)."""
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+
+    def mag(self, w: Any) -> np.ndarray: ...
+
+    @property
+    def dc_gain(self) -> float: ...
+
+
+def bandwidth(h: RationalLike) -> float:
     """First frequency (rad/s) where ``|H|`` falls below ``|H(0)|/sqrt(2)``.
 
     The crossings are the positive roots of ``|N|^2 - |H(0)|^2 |D|^2 / 2``,
@@ -45,24 +60,24 @@ def bandwidth(h: Rational) -> float:
     return math.inf
 
 
-def peak_gain(h: Rational) -> tuple[float, float]:
+def peak_gain(h: RationalLike) -> tuple[float, float]:
     """Maximum of ``|H(jw)|`` over ``w >= 0`` and where it occurs (rad/s)."""
     val, x = max(ratio_extrema(abs2(list(h.num)), abs2(list(h.den))))
     return math.sqrt(max(val, 0.0)), math.sqrt(x)
 
 
-def resonance_peak_db(h: Rational) -> float:
+def resonance_peak_db(h: RationalLike) -> float:
     """Resonance peak ``20 log10(max|H| / |H(0)|)`` in dB; 0 when ``|H|`` never exceeds ``|H(0)|``."""
     peak, _ = peak_gain(h)
     return 20.0 * math.log10(peak / abs(h.dc_gain))
 
 
-def noise_asd(t: Rational, sigma: float, f_hz: Any) -> np.ndarray:
+def noise_asd(t: RationalLike, sigma: float, f_hz: Any) -> np.ndarray:
     """Noise amplitude spectral density ``|T(j 2 pi f)| sigma`` (the paper's N_n), at ``f_hz``."""
     return t.mag(TWO_PI * np.asarray(f_hz, float)) * sigma
 
 
-def noise_rms(t: Rational, sigma: float, band_hz: tuple[float, float]) -> float:
+def noise_rms(t: RationalLike, sigma: float, band_hz: tuple[float, float]) -> float:
     """RMS output torque from white sensor noise of standard deviation ``sigma`` spread over ``band_hz``.
 
     The noise has the flat one-sided PSD ``sigma^2 / (f_hi - f_lo)``, so
@@ -222,31 +237,7 @@ def noise_rms_numeric(t: Any, sigma: float, band_hz: tuple[float, float], *, rto
     return sigma * math.sqrt(total / (hi - lo))
 
 
-def loop_noise_rms(loop: Any, band_hz: tuple[float, float], sigmas: Mapping[str, float]) -> dict[str, float]:
-    """Each sensor's RMS noise torque (N m) of an ideal or sampled loop: the reports' ``noise_rms``.
-
-    ``sigmas`` maps each sensor of ``loop.T`` to its noise standard deviation;
-    white noise spread flat over ``band_hz`` (Hz). The ideal loop's by
-    adaptive quadrature (:func:`noise_rms`), the sampled one's by doubling
-    composite Gauss-Legendre (:func:`noise_rms_numeric`).
-    """
-    rms = noise_rms_numeric if isinstance(loop, SampledLoop) else noise_rms
-    return {s: rms(t, sigmas[s], band_hz) for s, t in loop.T.items()}
-
-
 def total_noise_rms(rms: Mapping[str, float]) -> float:
     """The total RMS noise torque (N m) of independent sensor noises: the root sum of squares of each one's RMS."""
     return math.sqrt(sum(x * x for x in rms.values()))
 
-
-def loop_bandwidth(loop: Any) -> float:
-    """-3 dB bandwidth (rad/s) of an ideal or sampled loop on its own model; nan if the loop is unstable.
-
-    The ideal loop's from its polynomials (exact stability, roots of the
-    crossing polynomial); the sampled loop's below its Nyquist frequency.
-    """
-    if isinstance(loop, SampledLoop):
-        return bandwidth_numeric(loop.H, loop.valid_below_hz) if loop.stable else math.nan
-    if not np.all(loop.H.poles().real < 0):
-        return math.nan
-    return bandwidth(loop.H)

@@ -39,11 +39,11 @@ frequency ``f_N``, so ``rms^2 = (sigma^2 / f_N) int_0^{f_N} |T|^2 df``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -58,7 +58,9 @@ from ..model.implementation import DiscreteLaw, Implementation
 from ..model.plant import Plant
 from ..model.problem import Problem
 from ..units import TWO_PI
+from .loops import FrequencyResponse, Response, as_frequencies_hz
 from .margins import Margins, margins_from_loop
+from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
 
 __all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledPort", "SampledResponse", "schur_stable", "zoh_plant"]
@@ -320,6 +322,11 @@ class SampledPassivity:
 class SampledLoop:
     """A controller's sampled-data loop on a problem's plant, at the problem's implementation.
 
+    A :class:`~sea_tune.analysis.loops.Loop`: its responses hold below the
+    Nyquist frequency ``valid_below_hz``, where its metrics search dense grids
+    (the responses are not rational in s); stability is exact (Schur), and
+    passivity proved on the band with ball arithmetic.
+
     Parameters
     ----------
     controller : Controller or str
@@ -328,6 +335,8 @@ class SampledLoop:
     impl : Implementation, optional
         Default: ``problem.implementation``.
     """
+
+    model: ClassVar[str] = "implementation"
 
     def __init__(self, controller: Controller | str, problem: Problem, gains: Gains, impl: Implementation | None = None) -> None:
         ctrl = get_controller(controller) if isinstance(controller, str) else controller
@@ -457,6 +466,38 @@ class SampledLoop:
         f = np.concatenate([np.logspace(-3, math.log10(self.valid_below_hz), 6000)[:-1], [self.valid_below_hz * (1 - 1e-9)]])
         w = TWO_PI * f
         return margins_from_loop(w, self.loop_gain(w), self.stable)
+
+    # --------------------------------------------------------------- metrics
+
+    def bandwidth_hz(self) -> float:
+        """-3 dB bandwidth of H below Nyquist, Hz (grid, then zoomed grids); nan if the loop is unstable."""
+        return bandwidth_numeric(self.H, self.valid_below_hz) / TWO_PI if self.stable else math.nan
+
+    def peak_db(self) -> float:
+        """Resonance peak of H below Nyquist, dB; nan if the loop is unstable."""
+        return resonance_peak_db_numeric(self.H, self.valid_below_hz) if self.stable else math.nan
+
+    def peak_gain(self, response: Response) -> tuple[float, float]:
+        """Maximum of ``|response(jw)|`` on ``[0, Nyquist)`` and where, rad/s (grid, then zoomed grids)."""
+        return peak_numeric(response, self.valid_below_hz)
+
+    def noise_rms(self, band_hz: tuple[float, float], sigmas: Mapping[str, float]) -> dict[str, float]:
+        """Each sensor's RMS noise torque, N m, from white noise of std ``sigmas[sensor]`` flat over ``band_hz`` (Hz).
+
+        By doubling composite Gauss-Legendre (:func:`~sea_tune.analysis.metrics.noise_rms_numeric`).
+        """
+        return {s: noise_rms_numeric(t, sigmas[s], band_hz) for s, t in self.T.items()}
+
+    def log_grid_hz(self, n: int = 500) -> np.ndarray:
+        """``n`` log-spaced frequencies, Hz, from 0.01 Hz to just under the Nyquist frequency."""
+        return np.logspace(-2, math.log10(self.valid_below_hz * (1 - 1e-9)), n)
+
+    def response(self, f_hz: Any = None) -> FrequencyResponse:
+        """H, Z and every T at ``f_hz`` (Hz, below Nyquist; default :meth:`log_grid_hz`), in one evaluation."""
+        f = self.log_grid_hz() if f_hz is None else as_frequencies_hz(f_hz)
+        v = self.responses(TWO_PI * f)
+        return FrequencyResponse(f, v["H"], v["Z"], {s: v[f"T:{s}"] for s in self.T},
+                                 name=self.controller.name, model=self.model)
 
     # ------------------------------------------------------------- passivity
 

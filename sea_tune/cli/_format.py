@@ -29,7 +29,7 @@ def format_model(impl: dict[str, Any] | None) -> str:
 
 
 def format_reports(reports: Sequence[Any]) -> str:
-    """A readable table of :class:`~sea_tune.analysis.ControllerReport` objects."""
+    """A readable table of :class:`~sea_tune.analysis.summary.LoopSummary` objects."""
     head = ["controller", "stable", "BW Hz", "peak dB", "passive", "min ReZ", "at Hz", "delay ms", "|Z| dB",
             "noise rms N m (tau / qdot / thetaddot)"]
     rows = []

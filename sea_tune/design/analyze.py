@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from .._validate import within
-from ..analysis.report import AnalysisResult, report
+from ..analysis.summary import AnalysisResult, summarize
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
 from ..model.problem import Problem, load_problem
@@ -53,7 +53,7 @@ def analyze(problem: Problem | str | None = None, controllers: Iterable[str] | N
             skipped[c.name] = msg
             continue
         try:
-            out.append(report(closed_loop(c, prob), prob, response=response))
+            out.append(summarize(closed_loop(c, prob), prob, response=response))
         except UnattainableTargetError as exc:
             if explicit:
                 raise

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.alpha import alpha_max, alpha_max_sampled
-from ..analysis.metrics import bandwidth, loop_bandwidth, resonance_peak_db
+from ..analysis.metrics import bandwidth, resonance_peak_db
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
 from ..model.gains import AddonGains, CPIDGains, Gains
@@ -68,7 +68,7 @@ def vallery_gains(problem: Problem) -> CPIDGains:
 
 def loop_bandwidth_hz(controller: Controller, problem: Problem, gains: Gains) -> float:
     """-3 dB bandwidth (Hz) of the loop on the problem's model (ideal or sampled); nan if unstable."""
-    return loop_bandwidth(closed_loop(controller, problem, gains)) / TWO_PI
+    return closed_loop(controller, problem, gains).bandwidth_hz()
 
 
 def _retarget(make: Callable[[float], Gains], controller: Controller, problem: Problem, target_hz: float,

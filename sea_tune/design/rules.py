@@ -23,7 +23,7 @@ from ..model.plant import Plant
 from ..model.problem import AddonSpec, Problem
 from ..units import TWO_PI
 from ..analysis.alpha import alpha_max, alpha_max_sampled
-from ..analysis.loops import ClosedLoop, build_closed_loop
+from ..analysis.loops import Loop, build_closed_loop
 from ..analysis.sampled import SampledLoop
 
 __all__ = ["RULES", "addon_spec", "analytic_gains", "base_controller", "closed_loop", "damping_key", "omega_d_fsf", "omega_d_pd"]
@@ -162,7 +162,7 @@ def analytic_gains(controller: Controller | str, problem: Problem) -> Gains:
 
 
 def closed_loop(controller: Controller | str, problem: Problem, gains: Gains | None = None, *,
-                ideal: bool = False) -> ClosedLoop | SampledLoop:
+                ideal: bool = False) -> Loop:
     """The loop of ``controller`` on ``problem``'s model: sampled if it has ``[implementation]``.
 
     Parameters
@@ -176,12 +176,15 @@ def closed_loop(controller: Controller | str, problem: Problem, gains: Gains | N
 
     Returns
     -------
-    ClosedLoop or SampledLoop
-        Both have ``H``, ``Z`` and ``T[sensor]``, callable at w in rad/s.
+    Loop
+        A :class:`~sea_tune.analysis.loops.ClosedLoop` (ideal model) or a
+        :class:`~sea_tune.analysis.sampled.SampledLoop` (implementation model); consumers
+        use only the :class:`~sea_tune.analysis.loops.Loop` interface.
     """
     ctrl = get_controller(controller) if isinstance(controller, str) else controller
     prob = problem.ideal() if ideal else problem
     g = analytic_gains(ctrl, prob) if gains is None else gains
+    # the one place that chooses the loop type: the problem says which model it describes
     if prob.implementation is None:
         return build_closed_loop(ctrl, prob, g)
     return SampledLoop(ctrl, prob, g)

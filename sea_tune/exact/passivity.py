@@ -287,6 +287,16 @@ class PassivityCertificate:
     min_re_z_hz: float
     reason: str
 
+    @property
+    def band_hz(self) -> tuple[float, float]:
+        """The band the verdict covers, Hz: every frequency (as the sampled loop's verdict names its band)."""
+        return (0.0, math.inf)
+
+    @property
+    def first_nonpassive_hz(self) -> None:
+        """None: no frequency lies above the band (as the sampled loop's verdict reports one)."""
+        return None
+
 
 def certify(num: Sequence[float | Any], den: Sequence[float | Any], *, margin: bool = True) -> PassivityCertificate:
     """Certify the passivity of ``Z = num/den`` exactly (no frequency grid).

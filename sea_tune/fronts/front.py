@@ -450,7 +450,7 @@ def solve_task(arg: Mapping[str, Any]) -> dict[str, Any]:
 def design_task(arg: Mapping[str, Any]) -> dict[str, Any]:
     """Metrics of one fixed design (the analytic tuning, the reference design); runs on a worker."""
     from ..analysis.metrics import impedance_db_mean
-    from ..analysis.report import report
+    from ..analysis.summary import summarize
     from ..design.reference import reference_design
     from ..design.rules import analytic_gains, closed_loop
     from ..tuning.formulation import scenarios_of
@@ -465,7 +465,7 @@ def design_task(arg: Mapping[str, Any]) -> dict[str, Any]:
             g, _ = reference_design(ctrl, prob, target if spec.budgets == "reference" else None,
                                     [sc.problem for sc in scenarios_of(prob, spec)[1:]])
         loop = closed_loop(ctrl, prob, g)
-        rep = report(loop, prob)
+        rep = summarize(loop, prob)
         metrics = report_metrics(rep, {"impedance_db": impedance_db_mean(loop.Z, spec.impedance_band_hz or prob.analysis.impedance_band_hz)})
         metrics["tracking_error"] = tracking_error(loop, spec.tracking_band_hz)
         return {"gains": g.as_dict(), "metrics": metrics, "passive": rep.passive, "stable": rep.stable}

@@ -125,7 +125,7 @@ def tracking_error(loop: Any, band_hz: float, n: int = 400) -> float:
 
 
 def report_metrics(rep: Any, objective_parts: Mapping[str, float] | None) -> dict[str, float]:
-    """Every metric but ``tracking_error`` from a :class:`~sea_tune.analysis.report.ControllerReport`.
+    """Every metric but ``tracking_error`` from a :class:`~sea_tune.analysis.summary.LoopSummary`.
 
     ``impedance_db`` is the tuner's objective part when there is one (the same
     figure as the report's on the default impedance band).

@@ -2,7 +2,7 @@
 
 The gains stay fixed; the plant the controller runs on varies. For each
 plant the loop is analysed on the problem's model (ideal or implementation),
-with the same definitions as :func:`sea_tune.analysis.report.report`:
+with the same definitions as :func:`sea_tune.analysis.summary.summarize`:
 exact stability, passivity on the certified band (exact for the ideal
 model, proved on ``[0, f_p]`` for the sampled loop), min Re Z and where,
 bandwidth, resonance peak and delay margin.
@@ -133,7 +133,7 @@ class RobustnessReport:
 
 def plant_task(arg: Mapping[str, Any]) -> dict[str, Any]:
     """Analyse one varied plant (runs on a worker); a failure is a record with a message."""
-    from ..analysis.report import report
+    from ..analysis.summary import summarize
     from ..design.rules import closed_loop
 
     prob, errs = arg["problem"], arg["errors"]
@@ -141,7 +141,7 @@ def plant_task(arg: Mapping[str, Any]) -> dict[str, Any]:
         pl = prob.plant
         p = replace(prob, plant=replace(pl, **{k: getattr(pl, k) * (1.0 + e) for k, e in errs.items()}))
         ctrl = get_controller(arg["controller"])
-        rep = report(closed_loop(ctrl, p, ctrl.gains_from_dict(arg["gains"])), p)
+        rep = summarize(closed_loop(ctrl, p, ctrl.gains_from_dict(arg["gains"])), p)
         return {"stable": rep.stable, "passive": rep.passive, "min_re_z": rep.min_re_z, "min_re_z_hz": rep.min_re_z_hz,
                 "bandwidth_hz": rep.bandwidth_hz, "peak_db": rep.resonance_peak_db,
                 "delay_margin_ms": rep.margins.get("delay_ms", math.nan)}

@@ -103,7 +103,7 @@ def plot_fronts(front: Any, path: str | Path | None = None, *, fmt: str = "png",
                     label=f"{curve.controller}: {ref.label}" + ("" if ref.passive else " (not passive)"))
     ax.set_xlabel(get_metric(front.x).label)
     ax.set_ylabel(get_metric(front.y).label)
-    model = "ideal model" if front.model == "ideal" else "implementation model"
+    model = f"{front.model} model"  # "ideal" or "implementation"
     ax.set_title(title or f"{front.problem}: certified trade-off fronts ({model}, {front.method})")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)

@@ -25,7 +25,6 @@ import numpy as np
 from ..analysis.metrics import (
     linear_band_nodes,
     log_band_nodes,
-    loop_bandwidth,
     peak_from_damping,
     peak_gain,
     peak_numeric,
@@ -295,7 +294,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     ref_gains, ref_src = reference_design(controller, problem, ref_target if spec.budgets == "reference" else None,
                                           [sc.problem for sc in scen[1:]])
     ref_cl = closed_loop(controller, problem, ref_gains)
-    ref_bw = loop_bandwidth(ref_cl) / TWO_PI
+    ref_bw = ref_cl.bandwidth_hz()
     if not (math.isfinite(ref_bw) and ref_bw > 0):
         why = "is unstable" if math.isnan(ref_bw) else "has no -3 dB crossing below the Nyquist frequency"
         raise UnattainableTargetError(
@@ -334,7 +333,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
         # window, half to twice the inner loop's, only keeps the loop in range)
         h_ref_gains = AddonGains(inner=ref_gains.inner, alpha=0.0, filter_hz=ref_gains.filter_hz)
         h_ref = closed_loop(controller, problem, h_ref_gains)
-        h_bw = loop_bandwidth(h_ref) / TWO_PI
+        h_bw = h_ref.bandwidth_hz()
         if spec.bandwidth_hz is None and math.isfinite(h_bw) and h_bw > 0:
             bw = (h_bw * 0.5, min(h_bw * 2.0, top * 0.99))
         elif spec.bandwidth_hz is None:

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from .._io import json_safe, write_atomic
-from ..analysis.report import ControllerReport
+from ..analysis.summary import LoopSummary
 from ..analysis.sampled import SampledPassivity
 from ..exact.passivity import PassivityCertificate
 from ..model.controllers import get_controller
@@ -31,7 +31,7 @@ class TuneResult:
     controller : str
     gains : Gains or None
         The tuned gains (for a failure: the best point found, if any).
-    report : ControllerReport or None
+    report : LoopSummary or None
         Every metric ``sea-tune analyze`` reports, for ``gains``.
     objective : float or None
         Mean of 20 log10 |Z| over log-frequency on the impedance band (dB
@@ -44,7 +44,7 @@ class TuneResult:
     certificate : PassivityCertificate or SampledPassivity or None
         The exact certificate of the ideal loop, or the proved verdict of the
         sampled loop on its band.
-    reference : ControllerReport or None
+    reference : LoopSummary or None
         The reference design the defaults compare against.
     reference_source : str
     solver : dict
@@ -59,12 +59,12 @@ class TuneResult:
     status: Status
     controller: str
     gains: Gains | None
-    report: ControllerReport | None
+    report: LoopSummary | None
     objective: float | None
     binding: list[str]
     checks: list[dict[str, Any]]
     certificate: PassivityCertificate | SampledPassivity | None
-    reference: ControllerReport | None
+    reference: LoopSummary | None
     reference_source: str
     solver: dict[str, Any]
     solve_time_s: float
@@ -174,8 +174,8 @@ def _inf(x: Any) -> Any:
     return math.inf if x is None else x
 
 
-def _report_from_dict(d: Mapping[str, Any]) -> ControllerReport:
-    names = {f.name for f in fields(ControllerReport)}
+def _report_from_dict(d: Mapping[str, Any]) -> LoopSummary:
+    names = {f.name for f in fields(LoopSummary)}
     kw = {k: d[k] for k in names if k in d}
     for k in ("min_re_z_hz", "bandwidth_hz", "resonance_peak_db", "dc_gain", "min_re_z", "valid_below_hz"):
         if k in kw and kw[k] is None:
@@ -184,4 +184,4 @@ def _report_from_dict(d: Mapping[str, Any]) -> ControllerReport:
         kw["passivity_band_hz"] = tuple(_inf(x) for x in kw["passivity_band_hz"])
     if "margins" in kw:
         kw["margins"] = {k: _inf(x) for k, x in kw["margins"].items()}
-    return ControllerReport(**kw)
+    return LoopSummary(**kw)

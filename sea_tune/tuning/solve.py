@@ -22,8 +22,8 @@ import numpy as np
 
 from .. import _validate as _v
 from .._io import json_safe
-from ..analysis.loops import build_closed_loop, certify_controller
-from ..analysis.report import report
+from ..analysis.loops import build_closed_loop
+from ..analysis.summary import summarize
 from ..design.rules import closed_loop
 from ..errors import ParameterError
 from ..model.controllers import Controller, get_controller
@@ -185,7 +185,7 @@ def _apply_warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float])
 
 def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> TuneResult:
     prob, ctrl = r.problem, r.controller
-    ref_rep = report(closed_loop(ctrl, prob, r.reference_gains), prob)
+    ref_rep = summarize(closed_loop(ctrl, prob, r.reference_gains), prob)
     ref_note = "" if ref_rep.passive else f" Note: the reference ({r.reference_source}) is NOT passive: {ref_rep.passivity}."
     spec_d = r.spec.to_dict()
     words = {c.name: c.words for c in r.constraints}
@@ -199,12 +199,13 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
         checks = out.checks if out.checks is not None else check_all(r, gains)[0]
         checks_d = [_check_dict(c, words) for c in checks]
         if r.model == "ideal":
-            cert = certify_controller(ctrl, prob.plant, gains)
-            rep = report(build_closed_loop(ctrl, prob, gains), prob, cert)
+            loop = build_closed_loop(ctrl, prob, gains)
+            cert = loop.passivity()  # the exact certificate, which the summary reuses
+            rep = summarize(loop, prob)
         else:
             loop = closed_loop(ctrl, prob, gains)
             cert = loop.passivity()
-            rep = report(loop, prob)
+            rep = summarize(loop, prob)
     if out.values is not None:
         bind = binding(r, checks, out.values, info.get("constant", []))
         status = Status.OPTIMAL if cert.passive or not r.spec.passive else Status.NOT_CERTIFIED

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.metrics import loop_noise_rms, total_noise_rms
+from ..analysis.metrics import total_noise_rms
 from ..analysis.sampled import SampledLoop, make_expansion
 from ..design.rules import closed_loop
 from ..exact.interval import arb_of, certify_nonnegative
@@ -122,7 +122,7 @@ def verify_integral(con: Constraint, r: Resolved, gains: Gains, loop: Any = None
     if loop is None:
         loop = closed_loop(r.controller, r.problem, gains)  # the float loop of either model
     sig = {s: r.problem.sensors.sigma(s) for s in loop.T}
-    total = total_noise_rms(loop_noise_rms(loop, r.problem.analysis.noise_band_hz, sig))
+    total = total_noise_rms(loop.noise_rms(r.problem.analysis.noise_band_hz, sig))
     bound = math.sqrt(con.c)
     return Check(con.name, bool(total <= bound), 1.0 - total * total / con.c, ())  # normalised like the others: c is the bound squared
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ...analysis.metrics import total_noise_rms
-from ...analysis.report import ControllerReport, report
+from ...analysis.summary import LoopSummary, summarize
 from ...analysis.sampled import SampledLoop, _hold, cayley_delta, delta_power, loop_fractions, zoh_plant_delta
 from ...design.rules import closed_loop
 from ...exact.poly import padd, peval, pmul, pscale, routh_column
@@ -827,7 +827,7 @@ class IpoptNLP(Backend):
         # what the least-violating design actually achieves, in the units of each target
         try:
             g = gains_at(r, values_from_log(r, best.x[: len(r.free)]))
-            rep = report(closed_loop(r.controller, r.problem, g), r.problem)
+            rep = summarize(closed_loop(r.controller, r.problem, g), r.problem)
         except Exception:  # noqa: BLE001 - the words below fall back to the normalised miss
             rep = None
         parts = []
@@ -847,7 +847,7 @@ class IpoptNLP(Backend):
         msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
                 "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
         return Status.INFEASIBLE, msg
-def _achieved(name: str, rep: ControllerReport | None, slack: float) -> str:
+def _achieved(name: str, rep: LoopSummary | None, slack: float) -> str:
     """How far the least-violating design is from one target, in words."""
     if rep is not None:
         if name == "bandwidth" and math.isfinite(rep.bandwidth_hz):

@@ -1,4 +1,8 @@
-"""Every metric of one closed loop, with its exact passivity certificate."""
+"""The analysis summary of one loop: every scalar metric, with its passivity verdict (:func:`summarize`).
+
+One function for both models: it asks the :class:`~sea_tune.analysis.loops.Loop`
+for each metric, and the loop computes it the way its model needs.
+"""
 
 from __future__ import annotations
 
@@ -6,28 +10,15 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-import numpy as np
-
 from .._io import json_safe
-from ..exact.passivity import PassivityCertificate, certify, is_hurwitz
 from ..model.problem import Problem
 from ..units import TWO_PI
-from .loops import ClosedLoop
-from .metrics import (
-    bandwidth,
-    bandwidth_numeric,
-    impedance_db_mean,
-    loop_noise_rms,
-    peak_gain,
-    peak_numeric,
-    resonance_peak_db,
-    resonance_peak_db_numeric,
-)
-from .sampled import SampledLoop
+from .loops import Loop
+from .metrics import impedance_db_mean
 
 
 @dataclass(frozen=True)
-class ControllerReport:
+class LoopSummary:
     """Every scalar metric of one controller's loop, on the problem's model.
 
     Attributes
@@ -102,69 +93,32 @@ class ControllerReport:
         return json_safe(d)
 
 
-def report(loop: ClosedLoop | SampledLoop, problem: Problem, certificate: PassivityCertificate | None = None,
-           *, response: int | None = None) -> ControllerReport:
-    """All metrics of a loop, with its passivity certificate (exact, or proved on the band).
+def summarize(loop: Loop, problem: Problem, *, response: int | None = None) -> LoopSummary:
+    """All metrics of a loop, with its passivity verdict (exact, or proved on the band).
 
     Parameters
     ----------
-    loop : ClosedLoop or SampledLoop
-        The ideal continuous loop, or the sampled-data loop of the implementation model.
+    loop : Loop
+        The ideal continuous loop or the sampled-data loop of the implementation model
+        (:func:`sea_tune.closed_loop` builds the one the problem describes).
     problem : Problem
-    certificate : PassivityCertificate, optional
-        The ideal loop's exact certificate, if already computed.
+        Its sensors' noise and the analysis bands.
     response : int, optional
-        Also tabulate H and Z at this many log-spaced frequencies, up to the model's validity.
+        Also tabulate H and Z at this many log-spaced frequencies (:meth:`Loop.log_grid_hz`).
     """
-    if isinstance(loop, SampledLoop):
-        return _sampled_report(loop, problem, response)
-    cl = loop
-    exact = cl.controller.closed_loop(problem.plant, cl.gains, exact=True)  # built once, for both tests
-    cert = certificate or certify(exact.z_num, exact.char)
-    # exact like the certificate (which tested char); H's denominator is Lf * char
-    stable = cert.stable and is_hurwitz(exact.h_den)
-    rms = loop_noise_rms(cl, problem.analysis.noise_band_hz, {s: problem.sensors.sigma(s) for s in cl.T})
-    asd_peak = {}
-    for s, t in cl.T.items():
-        sigma = problem.sensors.sigma(s)
-        pk, wpk = peak_gain(t)
-        asd_peak[s] = {"asd": pk * sigma, "hz": wpk / TWO_PI}
-    return ControllerReport(
-        name=cl.controller.name,
-        gains=cl.gains.as_dict(),
-        dc_gain=cl.H.dc_gain,
-        bandwidth_hz=bandwidth(cl.H) / TWO_PI if stable else math.nan,
-        resonance_peak_db=resonance_peak_db(cl.H) if stable else math.nan,
-        stable=stable,
-        poles=[[float(p.real), float(p.imag)] for p in sorted(cl.H.poles(), key=lambda p: (p.real, p.imag))],
-        passive=cert.passive,
-        min_re_z=cert.min_re_z,
-        min_re_z_hz=cert.min_re_z_hz,
-        passivity=cert.reason,
-        impedance_db_mean=impedance_db_mean(cl.Z, problem.analysis.impedance_band_hz),
-        noise_rms=rms,
-        noise_asd_peak=asd_peak,
-        margins=cl.margins(stable).to_dict(),
-        response=_response(cl, response, 1000.0),
-    )
-
-
-def _sampled_report(loop: SampledLoop, problem: Problem, response: int | None) -> ControllerReport:
-    f_max = loop.valid_below_hz
     stable = loop.stable
     pas = loop.passivity()
-    rms = loop_noise_rms(loop, problem.analysis.noise_band_hz, {s: problem.sensors.sigma(s) for s in loop.T})
+    sigmas = {s: problem.sensors.sigma(s) for s in loop.T}
     asd_peak = {}
     for s, t in loop.T.items():
-        sigma = problem.sensors.sigma(s)
-        pk, wpk = peak_numeric(t, f_max)
-        asd_peak[s] = {"asd": pk * sigma, "hz": wpk / TWO_PI}
-    return ControllerReport(
+        pk, wpk = loop.peak_gain(t)
+        asd_peak[s] = {"asd": pk * sigmas[s], "hz": wpk / TWO_PI}
+    return LoopSummary(
         name=loop.controller.name,
         gains=loop.gains.as_dict(),
         dc_gain=loop.H.dc_gain,
-        bandwidth_hz=bandwidth_numeric(loop.H, f_max) / TWO_PI if stable else math.nan,
-        resonance_peak_db=resonance_peak_db_numeric(loop.H, f_max) if stable else math.nan,
+        bandwidth_hz=loop.bandwidth_hz(),
+        resonance_peak_db=loop.peak_db(),
         stable=stable,
         poles=[[float(p.real), float(p.imag)] for p in sorted(loop.poles(), key=lambda p: (p.real, p.imag))],
         passive=pas.passive,
@@ -172,38 +126,26 @@ def _sampled_report(loop: SampledLoop, problem: Problem, response: int | None) -
         min_re_z_hz=pas.min_re_z_hz,
         passivity=pas.reason,
         impedance_db_mean=impedance_db_mean(loop.Z, problem.analysis.impedance_band_hz),
-        noise_rms=rms,
+        noise_rms=loop.noise_rms(problem.analysis.noise_band_hz, sigmas),
         noise_asd_peak=asd_peak,
-        model="implementation",
-        valid_below_hz=f_max,
+        model=loop.model,
+        valid_below_hz=loop.valid_below_hz,
         passivity_band_hz=pas.band_hz,
         first_nonpassive_hz=pas.first_nonpassive_hz,
         margins=loop.margins().to_dict(),
-        response=_response(loop, response, f_max * (1 - 1e-9)),
+        response=None if response is None else loop.response(loop.log_grid_hz(response)).to_dict(("H", "Z")),
     )
-
-
-def _response(loop: Any, n: int | None, f_max_hz: float) -> dict[str, Any] | None:
-    """H and Z at ``n`` log-spaced frequencies from 0.01 Hz to ``f_max_hz``: magnitude and phase in degrees."""
-    if n is None:
-        return None
-    f = np.logspace(-2, math.log10(f_max_hz), n)
-    out: dict[str, Any] = {"frequency_hz": f.tolist()}
-    for name, tf in (("H", loop.H), ("Z", loop.Z)):
-        v = tf(TWO_PI * f)
-        out[name] = {"magnitude": np.abs(v).tolist(), "phase_deg": np.degrees(np.unwrap(np.angle(v))).tolist()}
-    return out
 
 
 @dataclass(frozen=True)
 class AnalysisResult:
-    """Result of :func:`analyze`: one report per controller, and what was skipped and why.
+    """Result of :func:`analyze`: one summary per controller, and what was skipped and why.
 
     ``implementation`` echoes the problem's ``[implementation]`` table (None for the ideal model).
     """
 
     problem: str
-    controllers: list[ControllerReport]
+    controllers: list[LoopSummary]
     skipped: dict[str, str]
     implementation: dict[str, Any] | None = None
 
