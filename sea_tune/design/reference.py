@@ -10,18 +10,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
-from ..analysis.alpha import alpha_max, alpha_max_sampled
 from ..analysis.metrics import bandwidth, resonance_peak_db
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
 from ..model.gains import AddonGains, CPIDGains, Gains
 from ..model.problem import Problem
 from ..units import TWO_PI
-from .rules import addon_spec, analytic_gains, base_controller, closed_loop
+from .rules import addon_alpha, addon_spec, analytic_gains, base_controller, closed_loop
 
 
 def vallery_gains(problem: Problem) -> CPIDGains:
@@ -160,7 +158,8 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
         inner, src = reference_design(controller.inner, problem, bandwidth_hz, scenarios)
         spec = addon_spec(controller, problem)
         try:
-            return _with_alpha(controller, problem, inner, spec, scenarios), src
+            alpha = addon_alpha(controller, problem, inner, spec, scenarios)
+            return AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz), src
         except UnattainableTargetError:
             # the inner loop is not passive, so no passive alpha exists: start from alpha = 0
             alpha = 0.0 if spec.alpha is None else spec.alpha
@@ -214,14 +213,3 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
 
 
 _PLAIN = "the paper's analytic tuning"
-
-
-def _with_alpha(addon: Addon, problem: Problem, inner: Gains, spec: Any, scenarios: Sequence[Problem] = ()) -> Gains:
-    """The add-on around ``inner`` with the problem's alpha, or the marginally passive one on its model (in every scenario)."""
-    alpha = spec.alpha
-    if alpha is None and problem.implementation is not None:
-        alpha = min(alpha_max_sampled(addon, p, inner, spec.filter_hz, p.implementation)
-                    for p in [problem, *[q for q in scenarios if q.implementation is not None]])
-    elif alpha is None:
-        alpha = min(1.0, alpha_max(addon, problem.plant, inner, spec.filter_hz))
-    return AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz)

@@ -14,7 +14,7 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
@@ -26,7 +26,7 @@ from ..analysis.alpha import alpha_max, alpha_max_sampled
 from ..analysis.loops import Loop, build_closed_loop
 from ..analysis.sampled import SampledLoop
 
-__all__ = ["RULES", "addon_spec", "analytic_gains", "base_controller", "closed_loop", "damping_key", "omega_d_fsf", "omega_d_pd"]
+__all__ = ["RULES", "addon_alpha", "addon_spec", "analytic_gains", "base_controller", "closed_loop", "damping_key", "omega_d_fsf", "omega_d_pd"]
 
 
 def omega_d_fsf(omega_bw: float, zeta_d: float) -> float:
@@ -153,12 +153,22 @@ def analytic_gains(controller: Controller | str, problem: Problem) -> Gains:
         return RULES[ctrl.name](problem)
     inner = analytic_gains(ctrl.inner, problem)
     spec = addon_spec(ctrl, problem)
-    alpha = spec.alpha
-    if alpha is None and problem.implementation is not None:
-        alpha = alpha_max_sampled(ctrl, problem, inner, spec.filter_hz, problem.implementation)
-    elif alpha is None:
-        alpha = min(1.0, alpha_max(ctrl, problem.plant, inner, spec.filter_hz))
-    return AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz)
+    return AddonGains(inner=inner, alpha=addon_alpha(ctrl, problem, inner, spec), filter_hz=spec.filter_hz)
+
+
+def addon_alpha(addon: Addon, problem: Problem, inner: Gains, spec: AddonSpec, scenarios: Sequence[Problem] = ()) -> float:
+    """The add-on's alpha around ``inner``: the problem's, or the marginally passive one on its model (in every scenario).
+
+    ``scenarios`` are further problems (varied plants) whose marginal alpha bounds it too, on the implementation model.
+    """
+    if spec.alpha is not None:
+        return spec.alpha
+    # about the model, not the loop type: the continuous loop's marginal alpha is an exact root, the
+    # sampled loop's a proved bisection
+    if problem.implementation is not None:
+        return min(alpha_max_sampled(addon, p, inner, spec.filter_hz, p.implementation)
+                   for p in [problem, *[q for q in scenarios if q.implementation is not None]])
+    return min(1.0, alpha_max(addon, problem.plant, inner, spec.filter_hz))
 
 
 def closed_loop(controller: Controller | str, problem: Problem, gains: Gains | None = None, *,
