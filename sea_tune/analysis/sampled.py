@@ -45,25 +45,19 @@ import numpy as np
 from ..errors import ParameterError
 from ..exact.discrete import schur_stable
 from ..exact.interval import IntervalVerdict, arb_of, certify_nonnegative
-from ..exact.poly import Poly, padd, pmul, pscale, pshift, taylor_shift, trim
+from ..exact.poly import Poly, taylor_shift, trim
 from ..exact.rational import Q
 from ..model.controllers import Controller, get_controller
 from ..model.gains import Gains
 from ..model.implementation import DiscreteLaw, Implementation
 from ..model.problem import Problem
-from ..model.zoh import zoh_plant, zoh_plant_delta
+from ..model.zoh import discrete_char_poly, zoh_plant, zoh_plant_delta
 from ..units import TWO_PI
 from .loops import FrequencyResponse, Response, as_frequencies_hz
 from .margins import Margins, margins_from_loop
 from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
-# the class bodies below use these helpers under their former private names
-from .series import ArbPlant as _ArbPlant
-from .series import hold as _hold
-from .series import hold_point_series as _hold_point_series
-from .series import make_expansion
-from .series import z_poly_series as _z_poly_series
-from .series import z_series_at as _z_series_at
+from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
 
 __all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledResponse", "loop_fractions"]
 
@@ -263,7 +257,7 @@ class SampledLoop:
         th = w * self.period_s
         zm1 = -2 * np.sin(th / 2) ** 2 + 1j * np.sin(th)  # exp(j theta) - 1 without cancellation
         polys = self._delta_polys
-        return loop_fractions(lambda name: np.polyval(polys[name], zm1), 1j * w, _hold(th),
+        return loop_fractions(lambda name: np.polyval(polys[name], zm1), 1j * w, hold(th),
                               np.exp(1j * th * self.law.delay_samples), self.plant, self.controller.sensors)
 
     def responses(self, w: np.ndarray) -> dict[str, np.ndarray]:
@@ -306,10 +300,7 @@ class SampledLoop:
     def characteristic(self, delay_samples: int | None = None) -> Poly:
         """The exact characteristic polynomial of the discrete loop (ascending in z)."""
         law = self._exact_law
-        n = law.delay_samples if delay_samples is None else delay_samples
-        a, nd, nq = zoh_plant(self.plant, law.period_s, exact=True)
-        k = Q(self.plant.stiffness)
-        return trim(padd(pshift(pmul(a, law.den), n), padd(pscale(pmul(nd, law.nums["t"]), k), pmul(nq, law.nums["q"]))))
+        return trim(discrete_char_poly(law, zoh_plant(self.plant, law.period_s, exact=True), Q(self.plant.stiffness), delay_samples))
 
     @cached_property
     def stable(self) -> bool:
@@ -322,10 +313,7 @@ class SampledLoop:
 
     def characteristic_float(self) -> Poly:
         """The characteristic polynomial in floating point (for poles and quick screens)."""
-        law = self.law
-        a, nd, nq = self._zoh_float
-        k = self.plant.stiffness
-        return padd(pshift(pmul(a, law.den), law.delay_samples), padd(pscale(pmul(nd, law.nums["t"]), k), pmul(nq, law.nums["q"])))
+        return discrete_char_poly(self.law, self._zoh_float, self.plant.stiffness)
 
     def poles(self) -> np.ndarray:
         """Closed-loop poles as continuous-equivalent rates ``log(z)/T``, rad/s (floating point)."""
@@ -445,19 +433,10 @@ class SampledLoop:
         a, nd, nq = zoh_plant(self.plant, law.period_s, exact=True)
         at1 = lambda p: sum(p, Q(0))  # noqa: E731
         polys = {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}
-        plant = _ArbPlant(Q(self.plant.inertia), Q(self.plant.damping), Q(self.plant.stiffness))
+        plant = ArbPlant(Q(self.plant.inertia), Q(self.plant.damping), Q(self.plant.stiffness))
         sensors = (which[2:],) if which.startswith("T:") else ()
         outs = () if sensors else (which,)
         return loop_fractions(lambda name: at1(polys[name]), Q(0), Q(1), Q(1), plant, sensors, outs)[which]
-
-    def _exact_dc(self, which: str) -> Any:
-        law = self._exact_law
-        at1 = lambda p: sum(p, Q(0))  # noqa: E731
-        L, c = at1(law.den), {kk: at1(v) for kk, v in law.nums.items()}
-        k, b = Q(self.plant.stiffness), Q(self.plant.damping)
-        if which == "Z":
-            return k * (b * L + c["q"]) / (k * L + k * c["t"])
-        raise ValueError(which)
 
     @cached_property
     def _arb_data(self) -> tuple[Any, Any, dict[str, list[Any]]]:
@@ -465,7 +444,7 @@ class SampledLoop:
         import flint
 
         law = self._exact_law
-        plant = _ArbPlant(*(arb_of(Q(x)) for x in (self.plant.inertia, self.plant.damping, self.plant.stiffness)))
+        plant = ArbPlant(*(arb_of(Q(x)) for x in (self.plant.inertia, self.plant.damping, self.plant.stiffness)))
         a, nd, nq = zoh_plant(self.plant, law.period_s, exact=True)
         polys = {kk: [flint.acb(arb_of(c)) for c in taylor_shift(v)]
                  for kk, v in {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}.items()}
@@ -484,16 +463,16 @@ class SampledLoop:
         acb = flint.acb
         I = acb(0, 1)
         plant, inv_t, polys = self._arb_data
-        zc1, zc, dt, dz, th = _z_series_at(c, t0, n)
+        zc1, zc, dt, dz, th = z_series_at(c, t0, n)
         delay = self.law.delay_samples
         zn = zc**delay * ((I * delay) * dt).exp()
         sensors = [x[2:] for x in which if x.startswith("T:")]
         outs = [x for x in which if not x.startswith("T:")]
 
         def ev(name: str) -> Any:
-            return _z_poly_series(polys[name], zc1, dz, n)
+            return z_poly_series(polys[name], zc1, dz, n)
 
-        return loop_fractions(ev, I * th * inv_t, _hold_point_series(th, n), zn, plant, sensors, outs)
+        return loop_fractions(ev, I * th * inv_t, hold_point_series(th, n), zn, plant, sensors, outs)
 
     def expansion(self, which: str, *, shift: float = 0.0, order: int = 10) -> Any:
         """Taylor expansions, in ``theta = w T``, of a function with the sign of ``Re F - shift``, for the proofs.
