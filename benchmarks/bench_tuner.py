@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 import sea_tune
-from sea_tune.tuning.formulation import x_polys
+from sea_tune.tuning.constraints import x_polys
 from sea_tune.model.controllers import closed_loop_polys
 from sea_tune.exact.poly import peval
 from sea_tune.tuning.spec import TuneSpec

@@ -97,7 +97,7 @@ def test_loop_reports_a_solver_failure_as_a_status(prob, monkeypatch):
 
         round = refine = None  # never reached: the first round already failed
 
-    monkeypatch.setattr(BACKENDS["ipopt"], "session", lambda r, start=None: Failing())
+    monkeypatch.setattr(BACKENDS["ipopt"], "session", lambda r, start=None, **kw: Failing())
     out = run(BACKENDS["ipopt"], r)
     assert out.status == Status.ITERATION_LIMIT and out.message == "ran out" and out.solver_failed
 
@@ -110,7 +110,7 @@ def test_status_is_a_string_enum():
 def test_halton_starts_are_scipys_unscrambled_halton():
     from scipy.stats import qmc
 
-    from sea_tune.tuning.formulation import halton
+    from sea_tune.tuning.starts import halton
 
     for d in (1, 2, 5, 9):
         assert np.array_equal(halton(6, d), qmc.Halton(d, scramble=False).random(7)[1:])

@@ -23,7 +23,7 @@ from sea_tune.errors import ParameterError
 from sea_tune.model.controllers import get_controller
 from sea_tune.status import Status
 from sea_tune.tuning.backends import choose
-from sea_tune.tuning.backends.ipopt import TunerNLP, build_nlp, nlp_cache, structure_key
+from sea_tune.tuning.backends.ipopt import THREAD_CACHES, NLPCache, TunerNLP, structure_key
 from sea_tune.tuning.formulation import initial_grids, resolve
 from sea_tune.tuning.solve import solve
 from sea_tune.tuning.spec import TuneSpec
@@ -155,10 +155,10 @@ def test_a_rebound_nlp_is_a_fresh_build_bit_for_bit(model):
     g1, g2 = initial_grids(r1), initial_grids(r2)
     assert structure_key(r1, g1, False) == structure_key(r2, g2, False)
     assert structure_key(r1, g1, False) != structure_key(r1, g1, True)
-    nlp_cache().clear()
-    first = build_nlp(r1, g1)
-    again = build_nlp(r2, g2)
-    assert len(nlp_cache()) == 1 and again.solver is first.solver
+    cache = NLPCache()
+    first = cache.nlp(r1, g1)
+    again = cache.nlp(r2, g2)
+    assert len(cache) == 1 and cache.builds == 1 and again.solver is first.solver
     fresh = TunerNLP(r2, g2)
     np.testing.assert_array_equal(again.p, fresh.p)
     assert again.constant == fresh.constant and again.group_names == fresh.group_names
@@ -184,16 +184,16 @@ def test_a_lifted_bound_first_does_not_drop_the_constraint_later(model):
     tight = resolve(prob, ctrl, TuneSpec(resonance_peak_db=0.5))
     g1, g2 = initial_grids(lifted), initial_grids(tight)
     assert structure_key(lifted, g1, False) == structure_key(tight, g2, False)
-    nlp_cache().clear()
-    first = build_nlp(lifted, g1)
-    again = build_nlp(tight, g2)
+    cache = NLPCache()
+    first = cache.nlp(lifted, g1)
+    again = cache.nlp(tight, g2)
     fresh = TunerNLP(tight, g2)
     assert "resonance_peak" not in again.constant and again.constant == fresh.constant == first.constant
     np.testing.assert_array_equal(again.lbg, fresh.lbg)
     x0 = np.array([math.log(tight.start[n]) for n in tight.free])
     a, b = again.solve(x0), fresh.solve(x0)
     np.testing.assert_array_equal(a.x, b.x)
-    res = solve(prob, "pd", TuneSpec(resonance_peak_db=0.5))  # through the cache, after the lifted build
+    res = solve(prob, "pd", TuneSpec(resonance_peak_db=0.5), nlp_cache=cache)  # through the cache, after the lifted build
     assert res.status != Status.INFEASIBLE or "does not depend on the free gains" not in res.message
 
 
@@ -201,10 +201,10 @@ def test_each_thread_has_its_own_nlp_cache():
     import threading
 
     seen = []
-    t = threading.Thread(target=lambda: seen.append(nlp_cache()))
+    t = threading.Thread(target=lambda: seen.append(THREAD_CACHES.current()))
     t.start()
     t.join()
-    assert seen[0] is not nlp_cache()
+    assert seen[0] is not THREAD_CACHES.current() and THREAD_CACHES.current() is THREAD_CACHES.current()
 
 
 def test_another_structure_is_another_nlp():

@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 
 from ..status import Status
-from .backends.base import Backend
-from .formulation import Resolved, gains_at, initial_grids, objective_value
+from .backends.base import Backend, Infeasibility, Session
+from .check import Check
+from .constraints import ConstraintKind
+from .formulation import RUN_DEFAULTS, Resolved, RunOptions, gains_at, initial_grids, objective_value
 from .tolerances import TOLERANCES
-from .verify import Check, check_all
+from .verify import check_all
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,9 @@ class LoopResult:
         backend may diagnose it), not one the loop proved.
     checks : list of Check or None
         The verified checks of ``values`` (so that nothing is proved twice).
+    diagnosis : Infeasibility or None
+        What the backend's elastic problem found, when asked for and the
+        solver declared the first round infeasible.
     """
 
     status: Status
@@ -57,6 +62,7 @@ class LoopResult:
     info: dict[str, Any] = field(default_factory=dict)
     solver_failed: bool = False
     checks: list[Check] | None = None
+    diagnosis: Infeasibility | None = None
 
 
 #: each violating frequency is cut with neighbours this far either side (relative): the violation of an
@@ -97,7 +103,7 @@ def carried_cuts(r: Resolved, grids: Mapping[str, np.ndarray]) -> dict[str, list
     the ideal cascaded PID's front it lost the quiet end's better branch
     (0.64 dB became 1.49 dB at the same bound).
     """
-    plain = initial_grids(r, warm=False)
+    plain = initial_grids(r)
     return {n: np.setdiff1d(g, plain[n]).tolist() for n, g in grids.items() if n in plain}
 
 
@@ -105,7 +111,17 @@ def carried_cuts(r: Resolved, grids: Mapping[str, np.ndarray]) -> dict[str, list
 PRUNE_DB = 1e-9
 
 
-def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None) -> LoopResult:
+@dataclass
+class _Best:
+    """The loop's running record over trajectories: the best certified answer and the best uncertified point."""
+
+    best: tuple[float, Mapping[str, float], list[Check]] | None = None
+    fallback: tuple[float, Mapping[str, float], list[str]] | None = None
+    certified: list[float] = field(default_factory=list)
+
+
+def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None, *, opts: RunOptions = RUN_DEFAULTS,
+        cache: Any = None, diagnose: bool = False) -> LoopResult:
     """Solve ``r`` with ``backend`` and cutting planes until an answer is certified or the cuts run out.
 
     Every distinct local optimum of the first round is the head of its own
@@ -117,9 +133,14 @@ def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None)
     optima: a cold re-solve could in principle jump to a better basin, which
     pruning gives up). More starts add trajectories and keep every earlier
     one, so they do not make the answer worse.
+
+    ``opts`` are the solve's run options, ``cache`` the caller's solver cache
+    (see :meth:`~sea_tune.tuning.backends.base.Backend.session`). With
+    ``diagnose``, a first round the solver declares infeasible is explained
+    by the session (:attr:`LoopResult.diagnosis`).
     """
-    session = backend.session(r, start)
-    grids0 = initial_grids(r)
+    session = backend.session(r, start, opts=opts, cache=cache)
+    grids0 = initial_grids(r, opts)
     session.prepare(grids0)
     info: dict[str, Any] = session.info
     rounds: list[dict[str, Any]] = []
@@ -128,74 +149,86 @@ def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None)
     rounds.append(dict(first.info))
     if first.status != Status.OPTIMAL or not first.candidates:
         status = first.status if first.status != Status.OPTIMAL else Status.SOLVER_ERROR
-        return LoopResult(status, None, None, first.message, info, solver_failed=True)
-    constant = set(first.constant)
+        why = session.diagnose() if diagnose and status == Status.INFEASIBLE else None
+        return LoopResult(status, None, None, first.message, info, solver_failed=True, diagnosis=why)
     words = {c.name: c.words for c in r.constraints}
-    best: tuple[float, Mapping[str, float], list[Check]] | None = None
-    fallback: tuple[float, Mapping[str, float], list[str]] | None = None  # the best uncertified point
+    acc = _Best()
     records: list[dict[str, Any]] = []
-    certified_objectives: list[float] = []
     for k, cand in enumerate(first.candidates):
         grid_f = first.info.get("grid_objectives", [None] * len(first.candidates))[k]
         rec: dict[str, Any] = {"trajectory": k, "grid_objective": grid_f, "cuts": 0}
         records.append(rec)
-        grids = {n: g.copy() for n, g in grids0.items()}
-        for cut in range(r.spec.max_cuts + 1):
-            if best is not None and grid_f is not None and grid_f >= best[0] - PRUNE_DB:
-                rec["status"] = "pruned"
-                break
-            checks, stable = check_all(r, gains_at(r, cand))
-            violated = [c.name for c in checks if not c.ok] + ([] if stable else ["stability"])
-            if not violated:
-                f = objective_value(r, gains_at(r, cand))
-                rec.update(status="certified", objective=f)
-                certified_objectives.append(f)
-                if best is None or f < best[0]:
-                    best = (f, dict(cand), checks)
-                    info["certified_round"] = cut
-                    info["cuts_hz"] = carried_cuts(r, grids)
-                break
-            rec["violated"] = violated
-            const_bad = {c.name for c in checks if not c.ok and c.name in constant}
-            if const_bad:
-                if best is not None:  # "constant" is judged numerically: never let it discard a certified answer
-                    rec["status"] = "not_certified"
-                    break
-                w = "; ".join(words[n] for n in sorted(const_bad))
-                msg = f"infeasible: {w} does not depend on the free gains {r.free} and is not met; free more gains or relax it."
-                return LoopResult(Status.INFEASIBLE, None, None, msg, info)
-            f_here = objective_value(r, gains_at(r, cand))
-            if fallback is None or f_here < fallback[0]:
-                fallback = (f_here, dict(cand), violated)
-            refined = refine_grids(r, grids, checks)
-            if not refined or cut == r.spec.max_cuts:
-                rec["status"] = "not_certified"
-                break
-            res = session.refine(k, grids, refined)
-            rounds.append(dict(res.info))
-            rec["cuts"] = cut + 1
-            if res.status != Status.OPTIMAL or not res.candidates:
-                rec["status"] = str(res.status)  # a refine runs only after a fallback exists: not certified below
-                break
-            cand = res.candidates[0]
-            grid_f = res.info.get("grid_objective", grid_f)
+        const_bad = _trajectory(session, r, k, cand, grid_f, {n: g.copy() for n, g in grids0.items()}, set(first.constant), rec, acc, info)
+        if const_bad:
+            w = "; ".join(words[n] for n in sorted(const_bad))
+            msg = f"infeasible: {w} does not depend on the free gains {r.free} and is not met; free more gains or relax it."
+            return LoopResult(Status.INFEASIBLE, None, None, msg, info)
     info["trajectories"] = records
-    info["certified"] = len(certified_objectives)
-    if certified_objectives:
-        info["certified_objective_spread_db"] = max(certified_objectives) - min(certified_objectives)
-    if best is not None:
-        return LoopResult(Status.OPTIMAL, best[1], None, "", info, checks=best[2])
-    bad = fallback[2] if fallback else []
+    info["certified"] = len(acc.certified)
+    if acc.certified:
+        info["certified_objective_spread_db"] = max(acc.certified) - min(acc.certified)
+    if acc.best is not None:
+        return LoopResult(Status.OPTIMAL, acc.best[1], None, "", info, checks=acc.best[2])
+    bad = acc.fallback[2] if acc.fallback else []
     msg = (f"no certified answer after {r.spec.max_cuts} grid refinements of {len(records)} local optima; the best "
            f"grid optimum violates: {'; '.join(words.get(n, n) for n in bad) or 'stability'}.")
-    return LoopResult(Status.NOT_CERTIFIED, None, fallback[1] if fallback else None, msg, info)
+    return LoopResult(Status.NOT_CERTIFIED, None, acc.fallback[1] if acc.fallback else None, msg, info)
+
+
+def _trajectory(session: Session, r: Resolved, k: int, cand: Mapping[str, float], grid_f: float | None, grids: dict[str, np.ndarray],
+                constant: set[str], rec: dict[str, Any], acc: _Best, info: dict[str, Any]) -> set[str]:
+    """Verify trajectory ``k`` from its head ``cand`` and, while it fails, cut and re-solve it; record it in ``rec`` and ``acc``.
+
+    Returns the violated constraints the free gains cannot move, when no
+    answer is certified yet (then the problem is infeasible whatever the grid).
+    """
+    for cut in range(r.spec.max_cuts + 1):
+        if acc.best is not None and grid_f is not None and grid_f >= acc.best[0] - PRUNE_DB:
+            rec["status"] = "pruned"
+            return set()
+        checks, stable = check_all(r, gains_at(r, cand))
+        violated = [c.name for c in checks if not c.ok] + ([] if stable else ["stability"])
+        if not violated:
+            f = objective_value(r, gains_at(r, cand))
+            rec.update(status="certified", objective=f)
+            acc.certified.append(f)
+            if acc.best is None or f < acc.best[0]:
+                acc.best = (f, dict(cand), checks)
+                info["certified_round"] = cut
+                info["cuts_hz"] = carried_cuts(r, grids)
+            return set()
+        rec["violated"] = violated
+        const_bad = {c.name for c in checks if not c.ok and c.name in constant}
+        if const_bad:
+            if acc.best is not None:  # "constant" is judged numerically: never let it discard a certified answer
+                rec["status"] = "not_certified"
+                return set()
+            return const_bad
+        f_here = objective_value(r, gains_at(r, cand))
+        if acc.fallback is None or f_here < acc.fallback[0]:
+            acc.fallback = (f_here, dict(cand), violated)
+        refined = refine_grids(r, grids, checks)
+        if not refined or cut == r.spec.max_cuts:
+            rec["status"] = "not_certified"
+            return set()
+        res = session.refine(k, grids, refined)
+        info["rounds"].append(dict(res.info))
+        rec["cuts"] = cut + 1
+        if res.status != Status.OPTIMAL or not res.candidates:
+            rec["status"] = str(res.status)  # a refine runs only after a fallback exists: not certified below
+            return set()
+        cand = res.candidates[0]
+        grid_f = res.info.get("grid_objective", grid_f)
+    return set()
 
 
 def binding(r: Resolved, checks: list[Check], values: Mapping[str, float], constant: list[str]) -> list[str]:
     """Constraints met with equality that depend on the free gains, and gains at a bound."""
     out = [c.name for c in checks if c.ok and c.slack <= TOLERANCES.binding and c.name not in constant]
-    if any(c.name == "bandwidth_eq" for c in r.constraints) and "bandwidth_eq" not in constant:
-        out = [n for n in out if n not in ("bandwidth_low", "bandwidth_high")]
+    eq = next((c for c in r.constraints if c.equality), None)
+    if eq is not None and eq.name not in constant:  # the window's two sides are the one target
+        sides = {c.name for c in r.constraints if c.kind in (ConstraintKind.BANDWIDTH_LOW, ConstraintKind.BANDWIDTH_HIGH)}
+        out = [n for n in out if n not in sides]
         out.insert(0, "bandwidth")
     for n, x in values.items():
         lo, hi = r.bounds[n]

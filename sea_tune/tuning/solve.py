@@ -12,6 +12,7 @@ exception and never a silent success.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -22,20 +23,25 @@ import numpy as np
 
 from .. import _validate as _v
 from .._io import json_safe
-from ..analysis.loops import build_closed_loop, certify_controller
-from ..analysis.report import report
+from ..analysis.metrics import total_noise_rms
+from ..analysis.report import ControllerReport, report
 from ..design.rules import closed_loop
 from ..errors import ParameterError
 from ..model.controllers import Controller, get_controller
 from ..model.problem import Problem, load_problem
 from ..status import Status
 from .backends import choose
-from .formulation import Resolved, gains_at, objective_parts, objective_value, resolve, start_points
+from .backends.base import Infeasibility
+from .backends.ipopt import NLPCache
+from .check import Check, verify_integral
+from .constraints import BANDWIDTH_KINDS, Constraint, ConstraintKind
+from .formulation import Resolved, RunOptions, gains_at, objective_parts, objective_value, resolve
 from .loop import LoopResult, binding, run
 from .result import TuneResult
 from .spec import TuneSpec, spec_from_problem
+from .starts import start_points, values_from_log
 from .tolerances import TOLERANCES
-from .verify import Check, check_all, verify_integral
+from .verify import verification
 
 
 def solve(
@@ -47,6 +53,7 @@ def solve(
     warm_start: TuneResult | Mapping[str, float] | None = None,
     warm_cuts: Mapping[str, Sequence[float]] | None = None,
     start_part: tuple[int, int] | None = None,
+    nlp_cache: NLPCache | None = None,
 ) -> TuneResult:
     """Tune a controller's gains by optimisation and certify the answer exactly.
 
@@ -78,6 +85,10 @@ def solve(
         the m parts is normally the whole multi-start's answer; they can
         differ only where a refinement fails from its warm start and retries
         cold, from the starts of its own part.
+    nlp_cache : NLPCache, optional
+        The NLPs this solve may reuse and keeps (a sweep passes one cache to
+        all its points, which then share one NLP). Default: this thread's
+        cache (:data:`~sea_tune.tuning.backends.ipopt.THREAD_CACHES`).
 
     Returns
     -------
@@ -92,18 +103,27 @@ def solve(
     if bandwidth_hz is not None:
         sp = replace(sp, bandwidth_hz=bandwidth_hz)
     r = resolve(prob, ctrl, sp)
+    opts = _run_options(r, warm_start, warm_cuts, start_part)
+    out, info = _run_chain(r, opts, nlp_cache)
+    return _finish(r, out, info, t0)
+
+
+def _run_options(r: Resolved, warm_start: TuneResult | Mapping[str, float] | None, warm_cuts: Mapping[str, Sequence[float]] | None,
+                 start_part: tuple[int, int] | None) -> RunOptions:
+    """The solve's run options from :func:`solve`'s arguments, each checked (see there)."""
+    start = None
     if warm_start is not None:
-        _apply_warm_start(r, warm_start)
+        start = _warm_start(r, warm_start)
         if warm_cuts is None and isinstance(warm_start, TuneResult):
             warm_cuts = (warm_start.solver or {}).get("cuts_hz")
     if start_part is not None:
         ok = isinstance(start_part, tuple) and len(start_part) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in start_part)
         if not ok or not 0 <= start_part[0] < start_part[1]:
             raise ParameterError(f"start_part must be (k, m) with whole numbers 0 <= k < m, got {start_part!r}")
-        n = len(start_points(r, r.spec.multistart))
+        n = len(start_points(r, r.spec.multistart, RunOptions(start=start)))
         if start_part[0] >= n:
             raise ParameterError(f"start_part {start_part!r} leaves none of the {n} start points; use fewer parts or more tune.multistart")
-        r.start_part = start_part
+    cuts: dict[str, np.ndarray] = {}
     if warm_cuts is not None:
         if not isinstance(warm_cuts, Mapping):
             raise ParameterError(f"warm_cuts must be a dict {{constraint: [Hz, ...]}}, got {type(warm_cuts).__name__}")
@@ -114,29 +134,34 @@ def solve(
         for k, fs in warm_cuts.items():
             if isinstance(fs, (str, bytes)) or not isinstance(fs, (Sequence, np.ndarray)):
                 raise ParameterError(f"warm_cuts.{k} must be a list of frequencies in Hz, got {fs!r}")
-        r.warm_cuts = {str(k): np.array([_v.positive(f"warm_cuts.{k}", f) for f in fs], float) for k, fs in warm_cuts.items()}
+        cuts = {str(k): np.array([_v.positive(f"warm_cuts.{k}", f) for f in fs], float) for k, fs in warm_cuts.items()}
+    return RunOptions(start=start, start_part=start_part, warm_cuts=cuts)
+
+
+def _run_chain(r: Resolved, opts: RunOptions, nlp_cache: NLPCache | None) -> tuple[LoopResult, dict[str, Any]]:
+    """The chosen backend through the loop (or the relaxation without the RMS bound), a diagnosis of its
+    infeasibility, then each polisher, keeping the better certified answer."""
     chain = choose(r)
-    relaxed = _relaxation_first(r) if sp.method == "auto" else None
+    relaxed = _relaxation_first(r, opts) if r.spec.method == "auto" else None
     if relaxed is not None:
         first, chain = relaxed
     else:
-        first = run(chain[0], r)
+        first = run(chain[0], r, opts=opts, cache=nlp_cache, diagnose=True)
     out, info = first, first.info
-    if first.status == Status.INFEASIBLE and first.solver_failed:
-        diagnosis = chain[0].diagnose(r)
-        if diagnosis is not None:
-            out = replace(first, status=diagnosis[0], message=diagnosis[1])
+    if first.status == Status.INFEASIBLE and first.solver_failed and first.diagnosis is not None:
+        status, message = _diagnosis_words(r, first.diagnosis)
+        out = replace(first, status=status, message=message)
     for backend in chain[1:]:  # polishers: improve a certified answer, keep the better one
         if out.values is None:
             break
-        polished = run(backend, r, out.values)
+        polished = run(backend, r, out.values, opts=opts, cache=nlp_cache)
         info = {**info, "method": info["method"] + ", then " + polished.info["method"], "polish": polished.info}
         if polished.values is not None and objective_value(r, gains_at(r, polished.values)) < objective_value(r, gains_at(r, out.values)):
             out = replace(out, values=polished.values, checks=polished.checks)
-    return _finish(r, out, info, t0)
+    return out, info
 
 
-def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
+def _relaxation_first(r: Resolved, opts: RunOptions) -> tuple[LoopResult, list[Any]] | None:
     """A bound only the NLP can pose (``noise_rms_max``), where a convex backend solves the rest: the convex
     answer without it, if it already meets it.
 
@@ -151,11 +176,11 @@ def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
         return None
     # what resolve() gives without the bound: the same problem less its integral constraints
     r0 = replace(r, spec=replace(r.spec, noise_rms_max=None), constraints=[c for c in r.constraints if not c.integral],
-                 rms_hz=None, rms_w=None, start=dict(r.start), artefacts={})
+                 rms_hz=None, rms_w=None)
     chain0 = choose(r0)
     if chain0[0].method == "nlp":
         return None
-    out0 = run(chain0[0], r0)
+    out0 = run(chain0[0], r0, opts=opts)
     if out0.status != Status.OPTIMAL or out0.values is None or out0.checks is None:
         return None
     extra = [verify_integral(c, r, gains_at(r, out0.values)) for c in integral]
@@ -166,7 +191,8 @@ def _relaxation_first(r: Resolved) -> tuple[LoopResult, list[Any]] | None:
     return replace(out0, checks=list(out0.checks) + extra, info=info), chain0
 
 
-def _apply_warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float]) -> None:
+def _warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float]) -> dict[str, float]:
+    """Every free gain's start: the warm start's value clipped into its bounds where it gives one, else the reference's."""
     if isinstance(warm_start, TuneResult):
         if warm_start.gains is None:
             raise ParameterError(f"warm_start: the result ({warm_start.status}) has no gains to start from")
@@ -175,12 +201,67 @@ def _apply_warm_start(r: Resolved, warm_start: TuneResult | Mapping[str, float])
         ws = dict(warm_start)
     else:
         raise ParameterError(f"warm_start must be a TuneResult or a dict of gains, got {type(warm_start).__name__}")
+    start = dict(r.start)
     for n in r.free:
         if n in ws:
             x = _v.positive(f"warm_start.{n}", ws[n], "gains are optimised in log-space")
             lo, hi = r.bounds[n]
-            r.start[n] = min(max(x, lo), hi)
-    r.warm_started = True
+            start[n] = min(max(x, lo), hi)
+    return start
+
+
+def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
+    """The status and message of a solver-declared infeasibility from its elastic problem's slacks."""
+    if not d.found:
+        return Status.SOLVER_ERROR, f"{d.solver} reported the problem infeasible, and the diagnosis failed too; try another tune.seed."
+    if d.feasible:
+        return Status.SOLVER_ERROR, f"{d.solver} reported infeasibility, but a feasible grid point exists; try another tune.seed or more tune.multistart."
+    by_name = {c.name: c for c in r.constraints}
+    groups: dict[str, float] = {}
+    for c in r.constraints:
+        key = "bandwidth" if c.kind in BANDWIDTH_KINDS else c.name
+        groups[key] = max(groups.get(key, 0.0), d.slacks[c.name])
+    worst = [k for k, s in sorted(groups.items(), key=lambda kv: -kv[1]) if s > 1e-5]
+    # what the least-violating design actually achieves, in the units of each target
+    try:
+        g = gains_at(r, values_from_log(r, np.array(d.log_values)))
+        rep = report(closed_loop(r.controller, r.problem, g), r.problem)
+    except Exception:  # noqa: BLE001 - the words below fall back to the normalised miss
+        rep = None
+    bandwidth = next((c for c in r.constraints if c.equality), None) or by_name[ConstraintKind.BANDWIDTH_LOW.value]
+    parts = []
+    for k in worst:
+        c = by_name.get(k) or bandwidth
+        parts.append(f"{c.words.split(' (')[0]} ({_achieved(c, rep, groups[k])})")
+    at_bounds = []
+    for n, x in zip(r.free, d.log_values):
+        lo, hi = r.bounds[n]
+        if abs(x - math.log(hi)) < 1e-6:
+            at_bounds.append(f"{n} at its upper bound {hi:g}")
+        elif abs(x - math.log(lo)) < 1e-6:
+            at_bounds.append(f"{n} at its lower bound {lo:g}")
+    msg = "infeasible: these targets conflict and cannot all be met: " + "; ".join(parts) + "."
+    if at_bounds:
+        msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
+    msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
+            "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
+    return Status.INFEASIBLE, msg
+
+
+def _achieved(c: Constraint, rep: ControllerReport | None, slack: float) -> str:
+    """How far the least-violating design is from one target (``c``, or the bandwidth's), in words."""
+    if rep is not None:
+        if c.kind in BANDWIDTH_KINDS and math.isfinite(rep.bandwidth_hz):
+            return f"the closest design reaches {rep.bandwidth_hz:.4g} Hz"
+        if c.kind is ConstraintKind.RESONANCE_PEAK:
+            return f"the closest design peaks at {rep.resonance_peak_db:.4g} dB"
+        if c.kind is ConstraintKind.NOISE and c.sensor in rep.noise_asd_peak:
+            return f"the closest design has {rep.noise_asd_peak[c.sensor]['asd']:.4g} N m"
+        if c.kind is ConstraintKind.NOISE_RMS:
+            return f"the closest design has {total_noise_rms(rep.noise_rms):.4g} N m RMS"
+        if c.kind is ConstraintKind.PASSIVITY:
+            return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
+    return f"missed by {100 * slack:.3g} % of the bound"
 
 
 def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> TuneResult:
@@ -190,33 +271,20 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
     spec_d = r.spec.to_dict()
     words = {c.name: c.words for c in r.constraints}
     values = out.values if out.values is not None else out.uncertified
+    ver = verification(r)
     gains = rep = cert = None
     checks_d: list[dict[str, Any]] = []
     bind: list[str] = []
     if values is not None:
         gains = gains_at(r, values)
         # the loop's own proof when it certified these values (a polisher's values are checked afresh)
-        checks = out.checks if out.checks is not None else check_all(r, gains)[0]
+        checks = out.checks if out.checks is not None else ver.check_all(r, gains)[0]
         checks_d = [_check_dict(c, words) for c in checks]
-        if r.model == "ideal":
-            cert = certify_controller(ctrl, prob.plant, gains)
-            rep = report(build_closed_loop(ctrl, prob, gains), prob, cert)
-        else:
-            loop = closed_loop(ctrl, prob, gains)
-            cert = loop.passivity()
-            rep = report(loop, prob)
+        cert, rep = ver.certify(r, gains)
     if out.values is not None:
         bind = binding(r, checks, out.values, info.get("constant", []))
         status = Status.OPTIMAL if cert.passive or not r.spec.passive else Status.NOT_CERTIFIED
-        if r.model == "ideal":
-            verified = "every constraint verified exactly"
-            passive = "passive (exact certificate)" if cert.passive else "not passive (passivity not required)"
-        else:
-            verified = (f"every constraint proved on the sampled loop ({prob.implementation.sample_hz:g} Hz, "
-                        f"{len(r.scenarios)} scenario(s): {'; '.join(sc.name for sc in r.scenarios)})")
-            above = "" if cert.first_nonpassive_hz is None else f"; it stops holding at {cert.first_nonpassive_hz:.4g} Hz"
-            passive = (f"passive on 0-{cert.band_hz[1]:g} Hz (proved{above})" if cert.passive
-                       else "not passive (passivity not required)")
+        verified, passive = ver.words(r, cert)
         if any(c.integral for c in r.constraints):  # a numerical integral, not a proof: say so
             verified = verified.replace("every constraint", "every constraint but the noise RMS", 1)
             verified += ("; the total noise RMS within its bound by adaptive numerical integration "

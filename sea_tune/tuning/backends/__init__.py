@@ -34,7 +34,9 @@ def choose(r: Resolved) -> list[Backend]:
         No backend of the requested family applies.
     """
     method = r.spec.method
-    applicable = [b for b in BACKENDS.values() if b.applies(r)]
+    # the one place a backend's model is checked: the convex formulations are convex on the ideal model only
+    posed = [b for b in BACKENDS.values() if r.model in b.models]
+    applicable = [b for b in posed if b.applies(r)]
     if method == "auto":
         standalone = [b for b in applicable if b.method != "nlp" and not b.needs_start]
         return standalone[:1] or [b for b in applicable if b.method == "nlp"][:1]
@@ -45,9 +47,10 @@ def choose(r: Resolved) -> list[Backend]:
                 'tune.method = "convex" poses neither tune.noise_weight nor tune.noise_rms_max; use method "nlp" '
                 'or "auto", or drop them'
             )
-        if method == "convex" and r.model != "ideal":
+        if not any(b.method == method for b in posed):
+            models = sorted({m for b in BACKENDS.values() if b.method == method for m in b.models})
             raise ParameterError(
-                'tune.method = "convex" applies to the ideal model only (on the sampled loop passivity is not '
+                f'tune.method = "{method}" applies to the {" and ".join(models)} model only (on the sampled loop passivity is not '
                 'convex in the gains); use method "nlp" or "auto", or --ideal'
             )
         raise ParameterError(

@@ -7,7 +7,9 @@ exactly and refines the grids. Each backend declares what it accepts:
 
 * ``"any"``: any set of free gains (the NLP);
 * ``"alpha"``: an add-on's alpha alone, everything else fixed;
-* ``"outer"``: the cascaded PID's outer gains, polishing a feasible start.
+* ``"outer"``: the cascaded PID's outer gains, polishing a feasible start;
+
+and the models it poses (``models``: the registry offers it for those only).
 
 Solver libraries (casadi, cvxpy) are imported inside the backends' methods,
 so choosing a backend imports nothing heavy, and ``solve`` imports only the
@@ -24,8 +26,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ...status import Status
-from ..formulation import Resolved
-from ..verify import Check
+from ..check import Check
+from ..formulation import RUN_DEFAULTS, Resolved, RunOptions
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,31 @@ class BackendResult:
     constant: tuple[str, ...] = ()
     message: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """What a backend's elastic (phase-1) problem found after its solver declared the gridded problem infeasible.
+
+    Attributes
+    ----------
+    solver : str
+        The solver, in words (``"IPOPT"``).
+    found : bool
+        The elastic problem was solved from some start (False: the diagnosis failed too).
+    feasible : bool
+        Its total slack is zero to the solver's tolerance: a feasible grid point exists.
+    slacks : dict
+        ``{constraint name: normalised miss}`` at the least-violating point, in the constraints' order.
+    log_values : tuple of float
+        The free gains' logarithms at that point (in the order of ``Resolved.free``, not clipped).
+    """
+
+    solver: str
+    found: bool
+    feasible: bool = False
+    slacks: Mapping[str, float] = field(default_factory=dict)
+    log_values: tuple[float, ...] = ()
 
 
 class Session(ABC):
@@ -87,6 +114,10 @@ class Session(ABC):
         """
         return self.round(grids, refined)
 
+    def diagnose(self) -> Infeasibility | None:
+        """After the solver declared the first round infeasible: what its elastic problem finds (default: None, no diagnosis)."""
+        return None
+
 
 class Backend(ABC):
     """A solver the tuner can use: capabilities as class attributes, a status table, a session factory."""
@@ -97,6 +128,8 @@ class Backend(ABC):
     method: ClassVar[str]
     #: what it accepts: "any", "alpha" or "outer"
     accepts: ClassVar[str]
+    #: the models it poses (``Resolved.model``); the registry offers it for these only
+    models: ClassVar[frozenset[str]]
     #: True if it only improves a feasible answer from another backend
     needs_start: ClassVar[bool] = False
     #: the solver's statuses mapped onto sea_tune's vocabulary
@@ -104,19 +137,22 @@ class Backend(ABC):
 
     @abstractmethod
     def applies(self, r: Resolved) -> bool:
-        """Whether this backend can solve ``r`` (its controller and free gains)."""
+        """Whether this backend can solve ``r`` (its controller and free gains), on a model in :attr:`models`."""
 
     def map_status(self, raw: str) -> Status:
         """The sea_tune status of a raw solver status (unknown ones are solver errors)."""
         return self.STATUS_MAP.get(raw, Status.SOLVER_ERROR)
 
     @abstractmethod
-    def session(self, r: Resolved, start: Mapping[str, float] | None = None) -> Session:
-        """A new session on ``r``, optionally from the free-gain values ``start``."""
+    def session(self, r: Resolved, start: Mapping[str, float] | None = None, *, opts: RunOptions = RUN_DEFAULTS,
+                cache: Any = None) -> Session:
+        """A new session on ``r``, optionally from the free-gain values ``start``.
 
-    def diagnose(self, r: Resolved) -> tuple[Status, str] | None:
-        """Explain an infeasible result in words, if the backend can (default: it cannot)."""
-        return None
+        ``opts`` are the solve's run options (warm start, split starts);
+        ``cache`` is the caller's solver cache, for a backend that keeps built
+        solvers (the NLP's :class:`~sea_tune.tuning.backends.ipopt.NLPCache`),
+        None for the backend's default.
+        """
 
     def __repr__(self) -> str:
         return f"<backend {self.name}>"

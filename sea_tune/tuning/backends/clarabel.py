@@ -40,9 +40,10 @@ from ...exact.roots import x_scale_pow2
 from ...model.controllers import Addon, closed_loop_polys
 from ...status import Status
 from ...units import TWO_PI
-from ..formulation import Resolved, gains_at, objective_value
+from ..check import Check
+from ..constraints import BANDWIDTH_KINDS, Constraint, ConstraintKind
+from ..formulation import RUN_DEFAULTS, Resolved, RunOptions, gains_at, objective_value
 from ..tolerances import TOLERANCES
-from ..verify import Check
 from .base import Backend, BackendResult, Session
 
 #: cvxpy status -> sea_tune status
@@ -89,9 +90,8 @@ class _AlphaSession(Session):
         self.info = {"method": f"convex (cvxpy + Clarabel, passivity as {self.variant.upper()})"}
         p0, p1 = self.p0, self.p1
         # only passivity, its margin and the noise of sensors alpha feeds depend on alpha
-        moving = {"passivity", "passivity_margin"} | {
-            f"noise:{s}" for s in r.controller.sensors if any(x != y for x, y in zip(to_exact(p0.t_num[s]), to_exact(p1.t_num[s])))
-        }
+        fed = {s for s in r.controller.sensors if any(x != y for x, y in zip(to_exact(p0.t_num[s]), to_exact(p1.t_num[s])))}
+        moving = {k.name for k in r.constraints if k.passivity_like or (k.kind is ConstraintKind.NOISE and k.sensor in fed)}
         self.constant = tuple(k.name for k in r.constraints if k.name not in moving)
         self.info["constant"] = list(self.constant)
 
@@ -109,23 +109,23 @@ class _AlphaSession(Session):
             if self.variant == "sos":
                 cons += _sos_constraints(self.a, self.b, alpha)
             else:
-                w = TWO_PI * grids["passivity"]
+                w = TWO_PI * grids[ConstraintKind.PASSIVITY.value]
                 x = w * w
                 av, bv = peval(self.af, x), peval(self.bf, x)
                 nrm = np.maximum(np.abs(av), np.abs(bv))
                 nrm[nrm == 0] = 1.0
                 cons.append((av - alpha * bv) / nrm >= 0)
-        margin = next((k for k in r.constraints if k.name == "passivity_margin"), None)
+        margin = next((k for k in r.constraints if k.kind is ConstraintKind.PASSIVITY_MARGIN), None)
         if margin is not None:  # Re[N D*] - m |D|^2 >= 0 on the margin band, affine in alpha
-            w = TWO_PI * grids["passivity_margin"]
+            w = TWO_PI * grids[margin.name]
             x = w * w
             d2 = np.abs(_cplx(p0.char, w)) ** 2
             av, bv = peval(self.af, x) - margin.c * d2, peval(self.bf, x)
             cons.append((av - alpha * bv) / d2 >= TOLERANCES.alpha_margin * margin.c)
         for con in r.constraints:
-            if not con.name.startswith("noise:"):
+            if con.kind is not ConstraintKind.NOISE:
                 continue
-            s = con.name.split(":", 1)[1]
+            s = con.sensor
             w = TWO_PI * grids[con.name]
             d = _cplx(p0.char, w)
             t0 = _cplx(p0.t_num[s], w) / d
@@ -154,13 +154,15 @@ class ClarabelAlpha(Backend):
     name = "clarabel-alpha"
     method = "convex"
     accepts = "alpha"
+    #: on the sampled loop the characteristic polynomial depends on alpha: not convex
+    models = frozenset({"ideal"})
     STATUS_MAP = CVXPY_STATUS
 
     def applies(self, r: Resolved) -> bool:
-        # on the sampled loop the characteristic polynomial depends on alpha: not convex
-        return r.model == "ideal" and isinstance(r.controller, Addon) and r.free == ["alpha"] and poses_everything(r)
+        return isinstance(r.controller, Addon) and r.free == ["alpha"] and poses_everything(r)
 
-    def session(self, r: Resolved, start: Mapping[str, float] | None = None) -> Session:
+    def session(self, r: Resolved, start: Mapping[str, float] | None = None, *, opts: RunOptions = RUN_DEFAULTS,
+                cache: Any = None) -> Session:
         return _AlphaSession(self, r)
 
 
@@ -238,8 +240,9 @@ class _CpidOuterSession(Session):
 
     def prepare(self, grids: dict[str, np.ndarray]) -> None:
         f0 = self.r.omega0 / TWO_PI
-        if "tracking" in grids:  # the w -> 0 limit, well resolved here as 1 - H has exact zeros
-            grids["tracking"] = np.unique(np.concatenate([[1e-6 * f0], grids["tracking"]]))
+        tracking = ConstraintKind.TRACKING.value
+        if tracking in grids:  # the w -> 0 limit, well resolved here as 1 - H has exact zeros
+            grids[tracking] = np.unique(np.concatenate([[1e-6 * f0], grids[tracking]]))
 
     def _affine(self, attr: str, key: str | None, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         get = (lambda p: getattr(p, attr)) if key is None else (lambda p: getattr(p, attr)[key])  # noqa: E731
@@ -247,76 +250,92 @@ class _CpidOuterSession(Session):
         cols = np.stack([_cplx(get(u), w) - c0 for u in self.units], axis=1)
         return c0, cols
 
-    def round(self, grids: Mapping[str, np.ndarray], refined: Sequence[Check]) -> BackendResult:
-        """Trust-region steps from the feasible start (each round restarts there on the refined grid)."""
+    def _numerator(self, con: Constraint, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The numerator ``u`` of a magnitude bound ``|u| (<= or >=) c |char|`` at ``w``, affine in the outer gains."""
+        if con.kind in BANDWIDTH_KINDS or con.kind is ConstraintKind.RESONANCE_PEAK:
+            return self._affine("h_num", None, w)
+        if con.kind is ConstraintKind.NOISE:
+            return self._affine("t_num", con.sensor, w)
+        if con.kind is ConstraintKind.TRACKING:
+            e0, ecols = self._affine("char", None, w)
+            h0, hcols = self._affine("h_num", None, w)
+            return e0 - h0, ecols - hcols
+        raise AssertionError(con.name)  # pragma: no cover - every constraint kind is handled above
+
+    def _rows(self, con: Constraint, w: np.ndarray, g: Any, cur: np.ndarray) -> Any:
+        """One constraint's convex rows at ``w``, linearised at ``cur`` where it is not convex."""
         import cvxpy as cp
 
-        r, free = self.r, self.free
-        if not free:
+        eps = TOLERANCES.socp_strict
+        dc0, dcols = self._affine("char", None, w)
+        d_re, d_im = _expr(dc0, dcols, g)
+        dk = dc0 + dcols @ cur
+        if con.passivity_like:
+            nz = _cplx(self.p0.z_num, w)
+            re = cp.multiply(nz.real, d_re) + cp.multiply(nz.imag, d_im)  # Re[N_z conj(char)]
+            if con.kind is ConstraintKind.PASSIVITY:
+                return re / np.abs(nz * dk) >= eps
+            return re - con.c * (cp.square(d_re) + cp.square(d_im)) >= 0
+        lin_d = cp.multiply(dk.real / np.abs(dk), d_re) + cp.multiply(dk.imag / np.abs(dk), d_im)  # <= |char(g)|
+        u0, ucols = self._numerator(con, w)
+        u_re, u_im = _expr(u0, ucols, g)
+        if con.extra_a is not None:  # tracking against the reference curve: c(w) = |1 - H_ref|
+            x = w * w
+            ratio = np.sqrt(np.polyval([float(v) for v in con.extra_b][::-1], x) / np.polyval([float(v) for v in con.extra_a][::-1], x))
+            bound = ratio * math.sqrt(con.c)
+        else:
+            bound = np.full(w.size, math.sqrt(con.c))
+        # each row normalised by |char| and by its bound, so that every row is O(1) for the solver
+        scale = np.abs(dk)
+        su = scale * bound
+        if con.sense == "<=":
+            mag = cp.norm(cp.vstack([u_re / su, u_im / su]), 2, axis=0)
+            return mag <= (1 - eps) * (lin_d / scale)
+        uk = u0 + ucols @ cur
+        lin_u = cp.multiply(uk.real / np.abs(uk), u_re) + cp.multiply(uk.imag / np.abs(uk), u_im)
+        return lin_u / su >= (1 + eps) * cp.norm(cp.vstack([d_re / scale, d_im / scale]), 2, axis=0)
+
+    def _step_problem(self, grids: Mapping[str, np.ndarray], cur: np.ndarray, rho: float) -> tuple[Any, Any]:
+        """The trust-region step from ``cur``: the variable and the problem (the linearised mean log|char|, maximised)."""
+        import cvxpy as cp
+
+        r = self.r
+        g = cp.Variable(len(self.free))
+        cons = [g >= np.maximum(self.lo, cur / rho), g <= np.minimum(self.hi, cur * rho)]
+        for con in r.constraints:
+            if con.equality or con.name not in grids and not con.point:
+                continue
+            cons.append(self._rows(con, TWO_PI * (np.array([con.lo_hz]) if con.point else grids[con.name]), g, cur))
+        d_obj0, d_obj = self._affine("char", None, TWO_PI * r.objective_hz)
+        dk_obj = d_obj0 + d_obj @ cur
+        ob_re, ob_im = _expr(d_obj0, d_obj, g)
+        # maximise the linearised mean log|char| over the objective band
+        wt = r.objective_w / np.abs(dk_obj) ** 2
+        lin = cp.sum(cp.multiply(wt * dk_obj.real, ob_re) + cp.multiply(wt * dk_obj.imag, ob_im))
+        return g, cp.Problem(cp.Maximize(lin), cons)
+
+    def _trial(self, values: Mapping[str, float], trial: np.ndarray) -> tuple[dict[str, float], float, bool]:
+        """The free values of a step, their objective, and whether the loop is stable there."""
+        r = self.r
+        tv = {**values, **dict(zip(self.free, trial))}
+        try:
+            tg = gains_at(r, tv)
+            f_new = objective_value(r, tg)
+            stable = bool(np.all(build_closed_loop(r.controller, r.problem, tg).H.poles().real < 0))
+        except Exception:  # noqa: BLE001 - an invalid trial point is a rejected step
+            f_new, stable = math.inf, False
+        return tv, f_new, stable
+
+    def round(self, grids: Mapping[str, np.ndarray], refined: Sequence[Check]) -> BackendResult:
+        """Trust-region steps from the feasible start (each round restarts there on the refined grid)."""
+        if not self.free:
             return BackendResult(Status.SOLVER_ERROR, message="the convex cascaded-PID path optimises KPo, KIo, KDo; none of them is free")
-
-        def expr(c0: np.ndarray, cols: np.ndarray, g: Any) -> tuple[Any, Any]:
-            return c0.real + cp.matmul(cols.real, g), c0.imag + cp.matmul(cols.imag, g)
-
         # the steps keep feasibility only from a feasible point: every round restarts from the start
-        values, cur, best_f, rho = dict(self.x0), np.array([self.x0[n] for n in free]), self.f_start, 2.0
-        lo, hi, eps = self.lo, self.hi, TOLERANCES.socp_strict
-        w_obj = TWO_PI * r.objective_hz
-        d_obj0, d_obj = self._affine("char", None, w_obj)
-        by = {c.name: c for c in r.constraints}
+        values, cur, best_f, rho = dict(self.x0), np.array([self.x0[n] for n in self.free]), self.f_start, 2.0
         raws: list[str] = []
         for _ in range(40):
-            g = cp.Variable(len(free))
-            cons = [g >= np.maximum(lo, cur / rho), g <= np.minimum(hi, cur * rho)]
-            for name, con in by.items():
-                if con.name == "bandwidth_eq" or name not in grids and not con.point:
-                    continue
-                w = TWO_PI * (np.array([con.lo_hz]) if con.point else grids[name])
-                dc0, dcols = self._affine("char", None, w)
-                d_re, d_im = expr(dc0, dcols, g)
-                dk = dc0 + dcols @ cur
-                lin_d = cp.multiply(dk.real / np.abs(dk), d_re) + cp.multiply(dk.imag / np.abs(dk), d_im)  # <= |char(g)|
-                if name in ("passivity", "passivity_margin"):
-                    nz = _cplx(self.p0.z_num, w)
-                    re = cp.multiply(nz.real, d_re) + cp.multiply(nz.imag, d_im)  # Re[N_z conj(char)]
-                    if name == "passivity":
-                        cons.append(re / np.abs(nz * dk) >= eps)
-                    else:
-                        cons.append(re - con.c * (cp.square(d_re) + cp.square(d_im)) >= 0)
-                    continue
-                if name.startswith("bandwidth") or name == "resonance_peak":
-                    u0, ucols = self._affine("h_num", None, w)
-                elif name.startswith("noise:"):
-                    u0, ucols = self._affine("t_num", name.split(":", 1)[1], w)
-                elif name == "tracking":
-                    e0, ecols = self._affine("char", None, w)
-                    h0, hcols = self._affine("h_num", None, w)
-                    u0, ucols = e0 - h0, ecols - hcols
-                else:  # pragma: no cover - every constraint kind is handled above
-                    raise AssertionError(name)
-                u_re, u_im = expr(u0, ucols, g)
-                if con.extra_a is not None:  # tracking against the reference curve: c(w) = |1 - H_ref|
-                    x = w * w
-                    ratio = np.sqrt(np.polyval([float(v) for v in con.extra_b][::-1], x) / np.polyval([float(v) for v in con.extra_a][::-1], x))
-                    bound = ratio * math.sqrt(con.c)
-                else:
-                    bound = np.full(w.size, math.sqrt(con.c))
-                # each row normalised by |char| and by its bound, so that every row is O(1) for the solver
-                scale = np.abs(dk)
-                su = scale * bound
-                if con.sense == "<=":
-                    mag = cp.norm(cp.vstack([u_re / su, u_im / su]), 2, axis=0)
-                    cons.append(mag <= (1 - eps) * (lin_d / scale))
-                else:
-                    uk = u0 + ucols @ cur
-                    lin_u = cp.multiply(uk.real / np.abs(uk), u_re) + cp.multiply(uk.imag / np.abs(uk), u_im)
-                    cons.append(lin_u / su >= (1 + eps) * cp.norm(cp.vstack([d_re / scale, d_im / scale]), 2, axis=0))
-            dk_obj = d_obj0 + d_obj @ cur
-            ob_re, ob_im = expr(d_obj0, d_obj, g)
-            # maximise the linearised mean log|char| over the objective band
-            wt = r.objective_w / np.abs(dk_obj) ** 2
-            lin = cp.sum(cp.multiply(wt * dk_obj.real, ob_re) + cp.multiply(wt * dk_obj.imag, ob_im))
-            raw = _solve(cp.Problem(cp.Maximize(lin), cons))
+            g, prob = self._step_problem(grids, cur, rho)
+            raw = _solve(prob)
             self.info["iterations"] += 1
             status = self.backend.map_status(raw)
             if status != Status.OPTIMAL or g.value is None:
@@ -329,14 +348,8 @@ class _CpidOuterSession(Session):
                     return BackendResult(status if status != Status.OPTIMAL else Status.SOLVER_ERROR, (), tuple(raws),
                                          message=f"Clarabel returned {raw} in the cascaded-PID outer-gain step.")
                 break  # the trust region has collapsed: no further progress from this point
-            trial = np.clip(np.asarray(g.value, float), lo, hi)
-            tv = {**values, **dict(zip(free, trial))}
-            try:
-                tg = gains_at(r, tv)
-                f_new = objective_value(r, tg)
-                stable = bool(np.all(build_closed_loop(r.controller, r.problem, tg).H.poles().real < 0))
-            except Exception:  # noqa: BLE001 - an invalid trial point is a rejected step
-                f_new, stable = math.inf, False
+            trial = np.clip(np.asarray(g.value, float), self.lo, self.hi)
+            tv, f_new, stable = self._trial(values, trial)
             if stable and f_new < best_f - 1e-9:
                 cur, values, best_f = trial, tv, f_new
                 rho = min(rho * 1.5, 4.0)
@@ -345,6 +358,13 @@ class _CpidOuterSession(Session):
             if rho < 1.0 + 1e-4:
                 break
         return BackendResult(Status.OPTIMAL, (values,), tuple(raws), info={"objective": best_f})
+
+
+def _expr(c0: np.ndarray, cols: np.ndarray, g: Any) -> tuple[Any, Any]:
+    """The real and imaginary parts of ``c0 + cols g``, affine in the cvxpy variable ``g``."""
+    import cvxpy as cp
+
+    return c0.real + cp.matmul(cols.real, g), c0.imag + cp.matmul(cols.imag, g)
 
 
 class ClarabelCpidOuter(Backend):
@@ -365,12 +385,15 @@ class ClarabelCpidOuter(Backend):
     method = "convex"
     accepts = "outer"
     needs_start = True
+    #: on the sampled loop passivity is not linear in the outer gains
+    models = frozenset({"ideal"})
     STATUS_MAP = CVXPY_STATUS
 
     def applies(self, r: Resolved) -> bool:
-        return r.model == "ideal" and r.controller.name == "cpid" and poses_everything(r)
+        return r.controller.name == "cpid" and poses_everything(r)
 
-    def session(self, r: Resolved, start: Mapping[str, float] | None = None) -> Session:
+    def session(self, r: Resolved, start: Mapping[str, float] | None = None, *, opts: RunOptions = RUN_DEFAULTS,
+                cache: Any = None) -> Session:
         if start is None:
             raise ValueError("the cascaded-PID outer-gain backend polishes a feasible start; give one")
         return _CpidOuterSession(self, r, start)
