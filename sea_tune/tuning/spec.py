@@ -122,7 +122,7 @@ class TuneSpec:
         the first is the reference or the warm start, the other
         ``multistart - 1`` are seeded random points up to 3x from it. Every
         solve also starts from 4 fixed Halton points within 10x of it
-        (:func:`sea_tune.tuning.formulation.start_points`). More starts only
+        (:func:`sea_tune.tuning.starts.start_points`). More starts only
         add candidates: the answer never gets worse.
     seed : int
         Seed of the random starting points.
@@ -182,6 +182,15 @@ class TuneSpec:
     budgets: str = "reference"
 
     def __post_init__(self) -> None:
+        # each group checks and normalises its fields in place (a frozen dataclass: object.__setattr__)
+        self._check_gains()
+        self._check_targets()
+        self._check_noise()
+        self._check_bands()
+        self._check_search()
+
+    def _check_gains(self) -> None:
+        """``free`` and ``bounds``."""
         if self.free is not None:
             if isinstance(self.free, str) or not all(isinstance(n, str) for n in self.free):
                 raise ParameterError(f"tune.free must be a list of gain names, got {self.free!r}")
@@ -195,6 +204,9 @@ class TuneSpec:
             lo, hi = v.band(f"tune.bounds.{name}", b, limit="gain")
             bounds[name] = (lo, hi)
         object.__setattr__(self, "bounds", bounds)
+
+    def _check_targets(self) -> None:
+        """Bandwidth, peak or damping, passivity and its margin."""
         bw = self.bandwidth_hz
         if bw is not None:
             bw = v.band("tune.bandwidth_hz", bw) if isinstance(bw, (list, tuple)) else v.positive("tune.bandwidth_hz", bw, limit="frequency")
@@ -210,6 +222,9 @@ class TuneSpec:
             raise ParameterError(f"tune.passive must be true or false, got {self.passive!r}")
         object.__setattr__(self, "passivity_margin", v.nonnegative("tune.passivity_margin", self.passivity_margin, limit="impedance"))
         object.__setattr__(self, "margin_band_hz", v.band("tune.margin_band_hz", self.margin_band_hz))
+
+    def _check_noise(self) -> None:
+        """Noise budgets, RMS bound and weight."""
         if self.noise_asd_max is not None:
             if not isinstance(self.noise_asd_max, Mapping):
                 raise ParameterError("tune.noise_asd_max must be a table {sensor = max ASD in N m}")
@@ -222,12 +237,18 @@ class TuneSpec:
         if self.noise_rms_max is not None:
             object.__setattr__(self, "noise_rms_max", v.positive("tune.noise_rms_max", self.noise_rms_max, limit="torque_rms"))
         object.__setattr__(self, "noise_weight", v.nonnegative("tune.noise_weight", self.noise_weight, limit="weight"))
+
+    def _check_bands(self) -> None:
+        """Tracking and impedance bands."""
         t = self.tracking_error_max
         if t is not None and t != "reference":
             object.__setattr__(self, "tracking_error_max", v.positive("tune.tracking_error_max", t, 'or "reference"', limit="tracking_error"))
         object.__setattr__(self, "tracking_band_hz", v.positive("tune.tracking_band_hz", self.tracking_band_hz, limit="frequency"))
         if self.impedance_band_hz is not None:
             object.__setattr__(self, "impedance_band_hz", v.band("tune.impedance_band_hz", self.impedance_band_hz))
+
+    def _check_search(self) -> None:
+        """Grid, starts, cuts, seed, method, budgets, delay margin and scenarios."""
         for name in ("grid_per_decade", "multistart", "max_cuts"):
             val, lim = getattr(self, name), v.LIMITS[name]
             if isinstance(val, bool) or not isinstance(val, int) or not lim.low <= val <= lim.high:

@@ -25,10 +25,11 @@ import numpy as np
 
 from ....status import Status
 from ...constraints import Constraint, ConstraintKind
-from ...formulation import Resolved
+from ...formulation import Resolved, by_model
 from ...tolerances import TOLERANCES
+from .sampled_terms import SampledTerms
 from .settings import DEFAULT_SETTINGS, IpoptSettings
-from .terms import Terms, terms_for
+from .terms import PolyTerms, Terms
 
 #: IPOPT's return_status -> sea_tune status
 IPOPT_STATUS: dict[str, Status] = {
@@ -85,6 +86,11 @@ class NLPSolution:
     f: float
     iterations: int
     lam_g: np.ndarray | None = None
+
+
+def terms_for(r: Resolved, flat: Mapping[str, Any]) -> Terms:
+    """The terms of ``r``'s model on the gains ``flat`` (symbols for the free ones)."""
+    return by_model(r, PolyTerms, SampledTerms)(r, flat)
 
 
 @dataclass
@@ -211,7 +217,7 @@ class TunerNLP:
     Parameters
     ----------
     r : Resolved
-        The problem, on its model (the terms of :func:`~.terms.terms_for`).
+        The problem, on its model (the terms of :func:`terms_for`).
     grids : dict
         ``{constraint name: frequencies in Hz}`` for the banded constraints.
     elastic : bool

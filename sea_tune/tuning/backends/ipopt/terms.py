@@ -2,7 +2,8 @@
 
 The builder (:mod:`.nlp`) asks a :class:`Terms` for a constraint's ``(a, b,
 |Z|^2)`` at grid points, for the stability rows and for the objective, and
-never which model it is on: :func:`terms_for` picks the kind once.
+never which model it is on: :func:`~.nlp.terms_for` picks the kind once. The
+ideal loop's :class:`PolyTerms` are here, the sampled loop's in :mod:`.sampled_terms`.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from ....exact.poly import peval, routh_column
 from ....model.controllers import closed_loop_polys
 from ....units import TWO_PI
 from ...constraints import Constraint, x_polys
-from ...formulation import Resolved, by_model
+from ...formulation import Resolved
 
 
 class Terms(ABC):
@@ -53,13 +54,6 @@ class Terms(ABC):
     def blocks(self, con: Constraint) -> int:
         """How many blocks of rows ``con`` has per grid point: one per scenario it is evaluated in."""
         return 1
-
-
-def terms_for(r: Resolved, flat: Mapping[str, Any]) -> Terms:
-    """The terms of ``r``'s model on the gains ``flat`` (symbols for the free ones)."""
-    from .sampled_terms import SampledTerms  # here, not at the top: it subclasses Terms of this module
-
-    return by_model(r, PolyTerms, SampledTerms)(r, flat)
 
 
 def _limit_at_zero(a: Sequence[Any], b: Sequence[Any]) -> Any | None:
