@@ -79,16 +79,13 @@ def solve(
         as ``warm_start`` brings its own.
     start_part : (int, int), optional
         ``(k, m)``: the NLP solves from every m-th of its start points only,
-        from the k-th; a front splits its most expensive solves over workers
-        this way. Each start's local optimum is refined on its own grid, and
-        one that is pruned cannot beat the answer, so the better certified of
-        the m parts is normally the whole multi-start's answer; they can
-        differ only where a refinement fails from its warm start and retries
-        cold, from the starts of its own part.
+        from the k-th (a front splits its most expensive solves over workers
+        so). Each start's optimum is refined on its own grid, so the better
+        certified of the m parts is normally the whole multi-start's answer;
+        they differ only where a refinement retries cold from its own part's starts.
     nlp_cache : NLPCache, optional
-        The NLPs this solve may reuse and keeps (a sweep passes one cache to
-        all its points, which then share one NLP). Default: this thread's
-        cache (:data:`~sea_tune.tuning.backends.ipopt.THREAD_CACHES`).
+        The NLPs this solve reuses and keeps (a sweep's points share one).
+        Default: this thread's (:data:`~sea_tune.tuning.backends.ipopt.THREAD_CACHES`).
 
     Returns
     -------
