@@ -17,7 +17,8 @@ import pytest
 
 import sea_tune as st
 from sea_tune.fronts.executors import SerialExecutor, Task, run_graph
-from sea_tune.fronts.front import FrontSpec, front
+from sea_tune.fronts.run import front
+from sea_tune.fronts.spec import FrontSpec
 from sea_tune.status import Status
 from sea_tune.tuning.spec import TuneSpec
 
@@ -223,6 +224,44 @@ def test_run_graph_builds_inputs_from_results_and_survives_a_failure():
     assert out["d"] == out["c"]  # its input was the failure record, which it returned as it is
 
 
+def test_task_key_is_frozen_hashable_and_names_itself():
+    import dataclasses
+
+    from sea_tune.fronts.tasks import TaskKey
+
+    k = TaskKey.point("pd-dob", 3)
+    assert hash(k) == hash(TaskKey.point("pd-dob", 3)) and {k: 1}[TaskKey("pd-dob", "point", "", 3)] == 1
+    assert k != TaskKey.point("pd-dob", 3, cold=True)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        k.index = 4  # type: ignore[misc]
+    assert [str(x) for x in (k, TaskKey.point("pd", 0, cold=True), TaskKey.anchor("cpid", "loud", 1),
+                             TaskKey.reference("pd", "analytic"))] == ["pd-dob/p3", "pd/p0/cold", "cpid/loud#1", "pd/ref:analytic"]
+    with pytest.raises(ValueError, match="task kind"):
+        TaskKey("pd", "chain")
+
+
+def test_task_outcomes_round_trip_through_plain_data():
+    import pickle
+
+    from sea_tune.fronts.tasks import DesignOutcome, PointOutcome
+
+    res = {"name": "pd", "status": "optimal", "objective": -3.5, "gains": {"kp": 1.0}, "solver": {"cuts_hz": {"s": [1.0]}}}
+    ok = PointOutcome(res, {"impedance_db": -3.5, "noise_rms": 0.2})
+    for out in (ok, PointOutcome(user_error="no such bandwidth"), PointOutcome(crashed="RuntimeError: boom")):
+        d = pickle.loads(pickle.dumps(out.to_dict()))  # what crosses a process pool
+        assert PointOutcome.from_dict(d) == out and PointOutcome.from_dict(d).to_dict() == out.to_dict()
+    assert ok.certified and ok.objective == -3.5 and ok.gains == {"kp": 1.0} and ok.cuts_hz == {"s": [1.0]}
+    assert ok.rank == (False, -3.5) and PointOutcome(crashed="x").rank == (True, 0.0)
+    failed = PointOutcome({**res, "status": "infeasible"}, {"impedance_db": -3.5})
+    assert not failed.certified and failed.gains is None and failed.metrics_or_none is None
+    # a crash record of the executor, or a stray value, reads as a crash
+    assert PointOutcome.from_dict({"crashed": "EOFError"}).crashed == "EOFError"
+    assert PointOutcome.from_dict(None).crashed == "None"
+    design = DesignOutcome({"kp": 1.0}, {"impedance_db": -1.0}, True, True)
+    assert DesignOutcome.from_dict(design.to_dict()) == design and design.metrics_or_none == {"impedance_db": -1.0}
+    assert not DesignOutcome.from_dict({"user_error": "no"}).ok
+
+
 def _double(x):
     return 2 * x if not isinstance(x, dict) else x
 
@@ -235,7 +274,7 @@ def _boom(_x):
 
 
 def test_hypervolume_is_exact_in_two_dimensions():
-    from sea_tune.fronts.front import Curve, Front, FrontPoint
+    from sea_tune.fronts.result import Curve, Front, FrontPoint
 
     pts = tuple(FrontPoint("pd", x, y, Status.OPTIMAL, 0.0, {}, {}, None) for x, y in ((1.0, 3.0), (2.0, 1.0), (3.0, 2.5)))
     fr = Front("noise_rms", "impedance_db", (Curve("pd", pts),))

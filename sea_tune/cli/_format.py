@@ -141,7 +141,7 @@ def format_adaptation(ad: dict[str, Any]) -> str:
 
 
 def format_front(front: Any) -> str:
-    """Readable summary of a :class:`~sea_tune.fronts.front.Front`: one table per controller."""
+    """Readable summary of a :class:`~sea_tune.fronts.result.Front`: one table per controller."""
     out = [f"sea-tune pareto: {front.y} against {front.x} ({front.method}, {front.model} model, problem {front.problem})"]
     swept = front.settings.get("swept", front.x)
     for curve in front.curves:

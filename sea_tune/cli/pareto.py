@@ -33,7 +33,9 @@ def run(args: argparse.Namespace) -> int:
     from .._io import check_writable, write_atomic
     from ..errors import SeaTuneError
     from ..fronts.executors import make_executor
-    from ..fronts.front import FrontSpec, preflight, run_plan
+    from ..fronts.plan import preflight
+    from ..fronts.run import run_plan
+    from ..fronts.spec import FrontSpec
     from ._format import format_front
     from ._problem import load
     from ._progress import progress_bar

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import traceback
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ParameterError
@@ -124,30 +124,30 @@ def dask_executor(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Itera
         client.close()
 
 
-@dataclass
+@dataclass(frozen=True)
 class Task:
     """One unit of work in :func:`run_graph`.
 
     Attributes
     ----------
-    key : str
-        Unique name.
+    key : hashable
+        Unique name (a string, or a frozen key such as :class:`~sea_tune.fronts.tasks.TaskKey`);
+        ``str(key)`` orders the tasks that finish together.
     fn : callable
         Module-level function of one plain-data argument.
     payload : callable
         Builds ``fn``'s argument from ``{dependency key: its result}``.
-    deps : tuple of str
+    deps : tuple
         Keys of the tasks whose results ``payload`` needs.
     points : int
         How many points of a sweep it finishes (for the progress count).
     """
 
-    key: str
+    key: Hashable
     fn: Callable[[Any], Any]
-    payload: Callable[[Mapping[str, Any]], Any]
-    deps: tuple[str, ...] = ()
+    payload: Callable[[Mapping[Any, Any]], Any]
+    deps: tuple[Hashable, ...] = ()
     points: int = 1
-    meta: dict[str, Any] = field(default_factory=dict)
 
 
 def crash_record(exc: BaseException) -> dict[str, Any]:
@@ -158,7 +158,7 @@ def crash_record(exc: BaseException) -> dict[str, Any]:
 
 
 def run_graph(executor: cf.Executor, tasks: Sequence[Task],
-              progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+              progress: Callable[[int, int], None] | None = None) -> dict[Any, Any]:
     """Run ``tasks`` on ``executor``, each as soon as its dependencies have finished.
 
     A task's input is built from its dependencies' results only, so the
@@ -179,47 +179,53 @@ def run_graph(executor: cf.Executor, tasks: Sequence[Task],
     dict
         ``{key: result}``.
     """
-    by_key = {t.key: t for t in tasks}
-    if len(by_key) != len(tasks):
-        raise ValueError("task keys must be unique")
-    results: dict[str, Any] = {}
-    running: dict[cf.Future, str] = {}
-    waiting = list(tasks)
-    total = sum(t.points for t in tasks)
-    done = 0
+    graph = _Graph(executor, tasks, progress)
+    graph.launch()
+    while graph.running or graph.waiting:
+        if not graph.running:  # dependencies on tasks that do not exist
+            missing = sorted({str(d) for t in graph.waiting for d in t.deps if d not in graph.by_key})
+            raise ValueError(f"tasks depend on unknown keys {missing}")
+        finished, _ = cf.wait(list(graph.running), return_when=cf.FIRST_COMPLETED)
+        for fut in sorted(finished, key=lambda f: str(graph.running[f])):
+            key = graph.running.pop(fut)
+            try:
+                graph.finish(key, fut.result())
+            except Exception as exc:  # noqa: BLE001 - a worker's crash, a broken pool, an unpicklable result
+                graph.finish(key, crash_record(exc))
+        graph.launch()
+    return graph.results
 
-    def launch() -> None:
-        nonlocal waiting
+
+class _Graph:
+    """The state of one :func:`run_graph`: results so far, the tasks running and those waiting for inputs."""
+
+    def __init__(self, executor: cf.Executor, tasks: Sequence[Task], progress: Callable[[int, int], None] | None) -> None:
+        self.by_key = {t.key: t for t in tasks}
+        if len(self.by_key) != len(tasks):
+            raise ValueError("task keys must be unique")
+        self.executor, self.progress = executor, progress
+        self.results: dict[Any, Any] = {}
+        self.running: dict[cf.Future, Hashable] = {}
+        self.waiting = list(tasks)
+        self.total = sum(t.points for t in tasks)
+        self.done = 0
+
+    def launch(self) -> None:
+        """Submit every waiting task whose dependencies have finished."""
         still = []
-        for t in waiting:
-            if all(d in results for d in t.deps):
+        for t in self.waiting:
+            if all(d in self.results for d in t.deps):
                 try:
-                    arg = t.payload({d: results[d] for d in t.deps})
-                    running[executor.submit(t.fn, arg)] = t.key
+                    arg = t.payload({d: self.results[d] for d in t.deps})
+                    self.running[self.executor.submit(t.fn, arg)] = t.key
                 except Exception as exc:  # noqa: BLE001 - a failed submission is that task's failure
-                    finish(t.key, crash_record(exc))
+                    self.finish(t.key, crash_record(exc))
             else:
                 still.append(t)
-        waiting = still
+        self.waiting = still
 
-    def finish(key: str, value: Any) -> None:
-        nonlocal done
-        results[key] = value
-        done += by_key[key].points
-        if progress is not None:
-            progress(done, total)
-
-    launch()
-    while running or waiting:
-        if not running:  # dependencies on tasks that do not exist
-            missing = sorted({d for t in waiting for d in t.deps if d not in by_key})
-            raise ValueError(f"tasks depend on unknown keys {missing}")
-        finished, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)
-        for fut in sorted(finished, key=lambda f: running[f]):
-            key = running.pop(fut)
-            try:
-                finish(key, fut.result())
-            except Exception as exc:  # noqa: BLE001 - a worker's crash, a broken pool, an unpicklable result
-                finish(key, crash_record(exc))
-        launch()
-    return results
+    def finish(self, key: Hashable, value: Any) -> None:
+        self.results[key] = value
+        self.done += self.by_key[key].points
+        if self.progress is not None:
+            self.progress(self.done, self.total)

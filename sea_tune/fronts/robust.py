@@ -23,7 +23,7 @@ import numpy as np
 
 from .._io import json_safe, write_atomic
 from ..errors import ParameterError, SeaTuneError
-from ..model.controllers import get_controller
+from ..model.controllers import Controller, get_controller
 from ..model.gains import Gains
 from ..model.problem import Problem, load_problem
 from .executors import SerialExecutor, Task, run_graph
@@ -194,7 +194,7 @@ def robustness(
         Include the box's 2^n corners.
     seed : int
     executor : concurrent.futures.Executor, optional
-        As for :func:`~sea_tune.fronts.front.front`; default serial.
+        As for :func:`~sea_tune.fronts.run.front`; default serial.
     progress : callable, optional
         ``progress(done, total)`` in plants.
 
@@ -208,11 +208,21 @@ def robustness(
         Bad input (before anything runs): an unknown parameter, an error
         outside (0, 1), gains of the wrong controller.
     """
-    from ..design.rules import analytic_gains
-
     prob = problem if isinstance(problem, Problem) else load_problem(problem)
     ctrl = get_controller(controller)
     errs = dict(errors if errors is not None else {"inertia": 0.1, "stiffness": 0.1})
+    _check_study(errs, samples, seed)
+    flat = _gains(ctrl, prob, gains).as_dict()
+    box = error_box(errs, samples, corners, seed)
+    tasks = [Task(f"plant{i}", plant_task, (lambda e: lambda _d: {"problem": prob, "controller": ctrl.name, "gains": flat, "errors": e})(e))
+             for i, (_, e) in enumerate(box)]
+    got = run_graph(executor or SerialExecutor(), tasks, progress)
+    cases = [_case(kind, e, got[f"plant{i}"]) for i, (kind, e) in enumerate(box)]
+    return summarise(ctrl.name, flat, errs, prob.model, cases)
+
+
+def _check_study(errs: Mapping[str, Any], samples: Any, seed: Any) -> None:
+    """The errors of a study's box, samples and seed, raised before anything runs."""
     unknown = sorted(set(errs) - set(PARAMETERS))
     if unknown or not errs:
         raise ParameterError(f"errors: unknown or no parameter(s) {unknown}; give relative errors of {', '.join(PARAMETERS)}")
@@ -223,6 +233,12 @@ def robustness(
         raise ParameterError(f"samples must be a whole number from 0 to 100000, got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
+
+
+def _gains(ctrl: Controller, prob: Problem, gains: Gains | Mapping[str, float] | Any | None) -> Gains:
+    """The gains studied: the analytic tuning by default, else ``gains`` (Gains, a dict or a TuneResult) checked."""
+    from ..design.rules import analytic_gains
+
     if gains is None:
         g = analytic_gains(ctrl, prob)
     elif isinstance(gains, Gains):
@@ -242,21 +258,16 @@ def robustness(
         raise ParameterError(f"gains must be Gains, a dict or a TuneResult, got {type(gains).__name__}")
     if not isinstance(g, ctrl.gains_type):
         raise ParameterError(f"gains: {ctrl.name} takes {ctrl.gains_type.__name__}, got {type(g).__name__}")
-    flat = g.as_dict()
-    box = error_box(errs, samples, corners, seed)
-    tasks = [Task(f"plant{i}", plant_task, (lambda e: lambda _d: {"problem": prob, "controller": ctrl.name, "gains": flat, "errors": e})(e))
-             for i, (_, e) in enumerate(box)]
-    got = run_graph(executor or SerialExecutor(), tasks, progress)
-    cases = []
-    for i, (kind, e) in enumerate(box):
-        rec = got[f"plant{i}"]
-        if not isinstance(rec, Mapping) or "stable" not in rec:
-            msg = rec.get("message") or rec.get("crashed") if isinstance(rec, Mapping) else str(rec)
-            cases.append(PlantCase(kind, e, message=str(msg)))
-        else:
-            cases.append(PlantCase(kind, e, **{k: rec[k] for k in ("stable", "passive", "min_re_z", "min_re_z_hz", "bandwidth_hz",
-                                                                   "peak_db", "delay_margin_ms")}))
-    return summarise(ctrl.name, flat, errs, prob.model, cases)
+    return g
+
+
+def _case(kind: str, errors: dict[str, float], rec: Any) -> PlantCase:
+    """The :class:`PlantCase` of one plant task's record (a failure keeps its message)."""
+    if not isinstance(rec, Mapping) or "stable" not in rec:
+        msg = rec.get("message") or rec.get("crashed") if isinstance(rec, Mapping) else str(rec)
+        return PlantCase(kind, errors, message=str(msg))
+    return PlantCase(kind, errors, **{k: rec[k] for k in ("stable", "passive", "min_re_z", "min_re_z_hz", "bandwidth_hz",
+                                                          "peak_db", "delay_margin_ms")})
 
 
 def summarise(controller: str, gains: Mapping[str, float], errors: Mapping[str, float], model: str,

@@ -71,7 +71,7 @@ def plot_impact(log: Any, path: str | Path, *, title: str = "") -> None:
 
 
 def plot_fronts(front: Any, path: str | Path | None = None, *, fmt: str = "png", title: str = "") -> bytes:
-    """Overlay the trade-off fronts of a :class:`~sea_tune.fronts.front.Front`; returns the figure's bytes.
+    """Overlay the trade-off fronts of a :class:`~sea_tune.fronts.result.Front`; returns the figure's bytes.
 
     Each controller's certified non-dominated points are joined by a line;
     its dominated points are hollow, and failed points are left out (the
