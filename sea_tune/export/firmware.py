@@ -35,7 +35,7 @@ import json
 from typing import Any
 
 from .._io import json_safe
-from ..bench.program import INPUTS, ControllerProgram
+from ..bench.program import INPUTS, ControllerProgram, PathProgram
 
 __all__ = ["FORMATS", "to_c", "to_json"]
 
@@ -69,66 +69,97 @@ def to_c(prog: ControllerProgram, *, cmsis: bool = False, prefix: str = "sea", m
     torque command for this sample (N m), from the desired torque and the
     measured torque, motor velocity and output acceleration (SI units).
     """
-    P = prefix.upper()
-    single = cmsis
-    real = "float" if single else "double"
-    law = prog.law_paths
-    extra = [p for p in prog.paths if p not in law]
-    paths = list(law) + extra
+    h = _Header(prog, cmsis, prefix)
+    lines = _preamble(h, meta) + _coefficients(h) + _state(h) + _init(h) + _cascades(h) + _step(h)
+    return "\n".join(lines + [f"#endif /* {h.P}_CONTROLLER_H */", ""])
+
+
+class _Header:
+    """What every part of the header needs: the paths in order, and each one's arithmetic (DF1 float or DF2T double)."""
+
+    def __init__(self, prog: ControllerProgram, cmsis: bool, prefix: str) -> None:
+        self.prog, self.cmsis, self.prefix, self.P = prog, cmsis, prefix, prefix.upper()
+        self.real = "float" if cmsis else "double"
+        self.law = prog.law_paths
+        self.paths = list(self.law) + [p for p in prog.paths if p not in self.law]
+        # MRAC's adaptation signals run in double DF2T even in the CMSIS variant: the adaptation integrates
+        # them for the whole run, where float32 coefficient rounding would drift c_hat
+        self.df1 = {i: cmsis and p in self.law for i, p in enumerate(self.paths)}
+        self.kind = {i: ("float" if self.df1[i] else "double") for i in self.df1}
+        self.per = {i: (4 if self.df1[i] else 2) for i in self.df1}
+
+    def states(self, i: int) -> int:
+        """Length of path ``i``'s state array."""
+        return max(self.per[i] * len(self.paths[i].sections), 1)
+
+
+def _preamble(h: _Header, meta: dict[str, Any] | None) -> list[str]:
+    """The header comment, the include guard, CMSIS's include and the rate and delay macros."""
+    prog, P = h.prog, h.P
     lines = [
-        f"/* {prefix}_controller.h: {prog.controller} as exported by sea_tune (sea-tune export).",
+        f"/* {h.prefix}_controller.h: {prog.controller} as exported by sea_tune (sea-tune export).",
         " *",
         " * u = sum over the paths of gain * S(x), each S a cascade of biquads",
         " * (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2);",
         (" * rows are CMSIS-DSP DF1 stages {b0, b1, b2, -a1, -a2}, states {x1, x2, y1, y2}, float."
-         if cmsis else " * rows are {b0, b1, b2, a1, a2}, direct form II transposed, two states per section, double."),
+         if h.cmsis else " * rows are {b0, b1, b2, a1, a2}, direct form II transposed, two states per section, double."),
     ]
     for k, v in (meta or {}).items():
         lines.append(f" * {k}: {v}")
     lines += [" */", f"#ifndef {P}_CONTROLLER_H", f"#define {P}_CONTROLLER_H", ""]
-    if cmsis:
+    if h.cmsis:
         lines += ["#ifdef SEA_USE_CMSIS_DSP", '#include "arm_math.h"', "#endif", ""]
-    lines += [
+    return lines + [
         f"#define {P}_SAMPLE_HZ {_lit(prog.sample_hz, False)}",
         f"#define {P}_DELAY_SAMPLES {prog.delay_samples}  /* loop delay the design assumes; not added here */",
         f"#define {P}_INTEGRATOR_LEAK {_lit(prog.integrator_leak, False)}",
         f"#define {P}_TORQUE_DERIVATIVE_FILTER_HZ {_lit(prog.torque_derivative_filter_hz, False)}",
         "",
     ]
-    # MRAC's adaptation signals run in double DF2T even in the CMSIS variant: the adaptation integrates
-    # them for the whole run, and float32 coefficient rounding (3e-8) would drift c_hat by 4e-4 in 35 min
-    df1 = {i: cmsis and p in law for i, p in enumerate(paths)}
-    kind = {i: ("float" if df1[i] else "double") for i in df1}
-    per = {i: (4 if df1[i] else 2) for i in df1}
-    for i, p in enumerate(paths):
-        rows = [s if not df1[i] else (s[0], s[1], s[2], -s[3], -s[4]) for s in p.sections]
-        body = ", ".join(_lit(c, df1[i]) for s in rows for c in s) or _lit(0.0, df1[i])
+
+
+def _coefficients(h: _Header) -> list[str]:
+    """One coefficient array per path (DF1 rows with the feedback coefficients negated)."""
+    lines = []
+    for i, p in enumerate(h.paths):
+        rows = [s if not h.df1[i] else (s[0], s[1], s[2], -s[3], -s[4]) for s in p.sections]
+        body = ", ".join(_lit(c, h.df1[i]) for s in rows for c in s) or _lit(0.0, h.df1[i])
         lines.append(f"/* path {p.name}: input {INPUTS[p.input]}, {len(rows)} section(s) */")
-        lines.append(f"static const {kind[i]} {P}_P{i}_COEFFS[{max(5 * len(rows), 1)}] = {{{body}}};")
-    lines.append("")
-    lines.append("typedef struct {")
-    for i, p in enumerate(paths):
-        lines.append(f"    {kind[i]} p{i}[{max(per[i] * len(p.sections), 1)}];")
-        if df1[i]:
+        lines.append(f"static const {h.kind[i]} {h.P}_P{i}_COEFFS[{max(5 * len(rows), 1)}] = {{{body}}};")
+    return lines + [""]
+
+
+def _state(h: _Header) -> list[str]:
+    """The state struct: each path's states (and CMSIS instance), and MRAC's adaptive terms."""
+    lines = ["typedef struct {"]
+    for i, _ in enumerate(h.paths):
+        lines.append(f"    {h.kind[i]} p{i}[{h.states(i)}];")
+        if h.df1[i]:
             lines += ["#ifdef SEA_USE_CMSIS_DSP", f"    arm_biquad_casd_df1_inst_f32 i{i};", "#endif"]
-    # MRAC's adaptive terms stay in double: their per-sample increments (1e-7 of c_hat at small rates)
-    # are below float32's resolution, so a float c_hat would not adapt as designed
-    lines += ["    double c_hat, b_hat;", f"}} {prefix}_state;", ""]
-    ad = prog.adaptation
-    lines.append(f"static inline void {prefix}_init({prefix}_state *st)")
-    lines.append("{")
-    for i, p in enumerate(paths):
-        lines.append(f"    for (int j = 0; j < {max(per[i] * len(p.sections), 1)}; ++j) st->p{i}[j] = 0;")
-        if df1[i] and p.sections:
+    # MRAC's adaptive terms stay in double: their per-sample increments are below float32's resolution,
+    # so a float c_hat would not adapt as designed
+    return lines + ["    double c_hat, b_hat;", f"}} {h.prefix}_state;", ""]
+
+
+def _init(h: _Header) -> list[str]:
+    """``<prefix>_init``: states zeroed, CMSIS instances set up, the adaptive terms at their start values."""
+    ad = h.prog.adaptation
+    lines = [f"static inline void {h.prefix}_init({h.prefix}_state *st)", "{"]
+    for i, p in enumerate(h.paths):
+        lines.append(f"    for (int j = 0; j < {h.states(i)}; ++j) st->p{i}[j] = 0;")
+        if h.df1[i] and p.sections:
             lines += ["#ifdef SEA_USE_CMSIS_DSP",
-                      f"    arm_biquad_cascade_df1_init_f32(&st->i{i}, {len(p.sections)}, {P}_P{i}_COEFFS, st->p{i});",
+                      f"    arm_biquad_cascade_df1_init_f32(&st->i{i}, {len(p.sections)}, {h.P}_P{i}_COEFFS, st->p{i});",
                       "#endif"]
     lines.append(f"    st->c_hat = {_lit(ad.c0 if ad else 0.0, False)};")
     lines.append(f"    st->b_hat = {_lit(ad.b0 if ad else 0.0, False)};")
-    lines += ["}", ""]
-    # the cascades: DF2T in double, and DF1 in float for the CMSIS variant
-    lines += [
-        f"static inline double {prefix}_cascade(const double *c, double *s, int n, double x)",
+    return lines + ["}", ""]
+
+
+def _cascades(h: _Header) -> list[str]:
+    """The cascade functions: DF2T in double, and DF1 in float for the CMSIS variant."""
+    lines = [
+        f"static inline double {h.prefix}_cascade(const double *c, double *s, int n, double x)",
         "{",
         "    for (int i = 0; i < n; ++i, c += 5) {",
         "        double *z = s + 2 * i;",
@@ -141,9 +172,9 @@ def to_c(prog: ControllerProgram, *, cmsis: bool = False, prefix: str = "sea", m
         "}",
         "",
     ]
-    if cmsis:
+    if h.cmsis:
         lines += [
-            f"static inline float {prefix}_cascade_df1(const float *c, float *s, int n, float x)",
+            f"static inline float {h.prefix}_cascade_df1(const float *c, float *s, int n, float x)",
             "{",
             "    for (int i = 0; i < n; ++i, c += 5) {",
             "        float *z = s + 4 * i;",
@@ -155,45 +186,62 @@ def to_c(prog: ControllerProgram, *, cmsis: bool = False, prefix: str = "sea", m
             "}",
             "",
         ]
-    lines.append(f"static inline {real} {prefix}_step({prefix}_state *st, {real} tau_d, {real} tau_k, {real} q_dot, "
-                 f"{real} theta_ddot)")
-    lines.append("{")
-    lines.append(f"    const {real} in[4] = {{tau_d, tau_k, q_dot, theta_ddot}};")
-    lines.append(f"    {real} u = 0;")
-    if cmsis:
+    return lines
+
+
+def _step(h: _Header) -> list[str]:
+    """``<prefix>_step``: the paths summed into the command, then MRAC's adaptive terms and laws."""
+    real, prefix = h.real, h.prefix
+    lines = [f"static inline {real} {prefix}_step({prefix}_state *st, {real} tau_d, {real} tau_k, {real} q_dot, "
+             f"{real} theta_ddot)", "{",
+             f"    const {real} in[4] = {{tau_d, tau_k, q_dot, theta_ddot}};",
+             f"    {real} u = 0;"]
+    if h.cmsis:
         lines.append("    float v;")
-    for i, p in enumerate(paths):
-        n = len(p.sections)
-        if not df1[i]:  # double DF2T (every path of the double variant; MRAC's signals in both)
-            x = f"(double)in[{p.input}]" if single else f"in[{p.input}]"
-            call = f"{prefix}_cascade({P}_P{i}_COEFFS, st->p{i}, {n}, {x})" if n else x
-            value = f"{_lit(p.gain, False)} * {call}"
-            lines.append(f"    const double s_{p.name} = {value};  /* path {p.name} */")
-            if p in law:
-                lines.append("    u += s_" + p.name + ";")
-            continue
-        if n == 0:
-            lines.append(f"    v = {_lit(p.gain, True)} * in[{p.input}];  /* path {p.name} */")
-        else:
-            lines += ["#ifdef SEA_USE_CMSIS_DSP", f"    arm_biquad_cascade_df1_f32(&st->i{i}, &in[{p.input}], &v, 1);",
-                      "#else", f"    v = {prefix}_cascade_df1({P}_P{i}_COEFFS, st->p{i}, {n}, in[{p.input}]);", "#endif",
-                      f"    v = {_lit(p.gain, True)} * v;  /* path {p.name} */"]
-        lines.append("    u += v;")
-    if ad is not None:
-        g = (1.0 / prog.sample_hz) * ad.rho
+    for i, p in enumerate(h.paths):
+        lines += _path_step(h, i, p) if h.df1[i] else _path_step_double(h, i, p)
+    return lines + _adaptation_step(h) + ["    return u;", "}", ""]
+
+
+def _path_step_double(h: _Header, i: int, p: PathProgram) -> list[str]:
+    """A path in double DF2T (every path of the double variant; MRAC's signals in both)."""
+    n = len(p.sections)
+    x = f"(double)in[{p.input}]" if h.cmsis else f"in[{p.input}]"
+    call = f"{h.prefix}_cascade({h.P}_P{i}_COEFFS, st->p{i}, {n}, {x})" if n else x
+    lines = [f"    const double s_{p.name} = {_lit(p.gain, False)} * {call};  /* path {p.name} */"]
+    return lines + (["    u += s_" + p.name + ";"] if p in h.law else [])
+
+
+def _path_step(h: _Header, i: int, p: PathProgram) -> list[str]:
+    """A path of the CMSIS variant's law in float DF1 (CMSIS-DSP's call, or the same arithmetic in plain C)."""
+    n = len(p.sections)
+    if n == 0:
+        lines = [f"    v = {_lit(p.gain, True)} * in[{p.input}];  /* path {p.name} */"]
+    else:
+        lines = ["#ifdef SEA_USE_CMSIS_DSP", f"    arm_biquad_cascade_df1_f32(&st->i{i}, &in[{p.input}], &v, 1);",
+                 "#else", f"    v = {h.prefix}_cascade_df1({h.P}_P{i}_COEFFS, st->p{i}, {n}, in[{p.input}]);", "#endif",
+                 f"    v = {_lit(p.gain, True)} * v;  /* path {p.name} */"]
+    return lines + ["    u += v;"]
+
+
+def _adaptation_step(h: _Header) -> list[str]:
+    """MRAC's adaptive terms, then its adaptation laws (forward Euler), in double; nothing for another law."""
+    ad, real = h.prog.adaptation, h.real
+    if ad is None:
+        return []
+    g = (1.0 / h.prog.sample_hz) * ad.rho
+    lines = [
+        "    /* MRAC: adaptive terms, then the adaptation laws (forward Euler), in double */",
+        "    const double tk = tau_k, sd = s_deriv;",
+        f"    u += ({real})(st->c_hat * tk);" if h.cmsis else "    u += st->c_hat * tk;",
+        f"    u += ({real})(st->b_hat * sd);" if h.cmsis else "    u += st->b_hat * sd;",
+    ]
+    if ad.adapt_c:
         lines += [
-            "    /* MRAC: adaptive terms, then the adaptation laws (forward Euler), in double */",
-            "    const double tk = tau_k, sd = s_deriv;",
-            f"    u += ({real})(st->c_hat * tk);" if single else "    u += st->c_hat * tk;",
-            f"    u += ({real})(st->b_hat * sd);" if single else "    u += st->b_hat * sd;",
+            f"    const double e = (sd - s_ref_rate) + {_lit(ad.lam, False)} * (tk - s_ref);",
+            f"    const double c_new = st->c_hat - {_lit(g, False)} * (e * tk + {_lit(ad.sigma, False)} * st->c_hat);",
         ]
-        if ad.adapt_c:
-            lines += [
-                f"    const double e = (sd - s_ref_rate) + {_lit(ad.lam, False)} * (tk - s_ref);",
-                f"    const double c_new = st->c_hat - {_lit(g, False)} * (e * tk + {_lit(ad.sigma, False)} * st->c_hat);",
-            ]
-            if ad.adapt_b:
-                lines.append(f"    st->b_hat = st->b_hat - {_lit(g, False)} * (e * sd + {_lit(ad.sigma, False)} * st->b_hat);")
-            lines.append("    st->c_hat = c_new;")
-    lines += ["    return u;", "}", "", f"#endif /* {P}_CONTROLLER_H */", ""]
-    return "\n".join(lines)
+        if ad.adapt_b:
+            lines.append(f"    st->b_hat = st->b_hat - {_lit(g, False)} * (e * sd + {_lit(ad.sigma, False)} * st->b_hat);")
+        lines.append("    st->c_hat = c_new;")
+    return lines
