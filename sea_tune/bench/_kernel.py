@@ -41,6 +41,13 @@ def run_chunk(k0, n, substeps, mode, phi, gu, gc, gv0, gv1, vprof, aprof, tau_d,
               drive, x, zs, buf, ist, ahat, dst, out):
     """Advance ``n`` controller samples from sample ``k0``; states are updated in place.
 
+    One function on purpose, although long: it is the compiled inner loop
+    (controller sample, then the plant's sub-steps) that every bench run
+    spends its time in. Kept whole, numba compiles one loop body whose
+    per-sample scalars stay in registers and whose arrays are passed once;
+    split into ``@njit`` helpers it would hand them around per sample, and
+    it was not split because that could not be shown to cost no speed.
+
     mode: 0 locked output, 1 prescribed output velocity, 2 free output with end stops.
     phi (3, 4, 4), gu (3, 4), gc (3, 4): sub-step propagation per contact state
     (0 none, 1 upper stop, 2 lower stop); gv0, gv1 (4,): first-order hold of

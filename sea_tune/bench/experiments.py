@@ -441,39 +441,18 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
         s = replace(s, seed=seed)
     if linear:
         s = s.linear()
-    impl = prob.implementation
-    fs = impl.sample_hz
-    prog = build_program(ctrl, prob.plant, g, impl, adapt=s.adapt, adapt_b=s.adapt_b)
+    fs = prob.implementation.sample_hz
+    prog = build_program(ctrl, prob.plant, g, prob.implementation, adapt=s.adapt, adapt_b=s.adapt_b)
     meta = {"protocol": experiment, "controller": ctrl.name, "problem": prob.name, "seed": str(s.seed),
             "linear": str(linear).lower(), "sample_hz": f"{fs:g}", "substeps": str(s.substeps)}
     t0 = time.perf_counter()
-    if experiment == "torque-id":
-        proto = protocol if protocol is not None else TorqueId.paper(prob, ctrl.name, fs)
-        if not isinstance(proto, TorqueId):
-            raise ParameterError("torque-id takes a TorqueId protocol")
-        tau_d, exc = proto.signals(fs)
-        sig = run(prog, prob, s, output="locked", tau_d=tau_d, progress=progress)
-    elif experiment == "impedance-id":
-        proto = protocol if protocol is not None else ImpedanceId.paper(fs)
-        if not isinstance(proto, ImpedanceId):
-            raise ParameterError("impedance-id takes an ImpedanceId protocol")
-        vel, acc, exc = proto.signals(fs, s.substeps)
-        sig = run(prog, prob, s, output="prescribed", tau_d=np.zeros(exc.size), velocity=vel, acceleration=acc,
-                  progress=progress)
-    else:
-        proto = protocol if protocol is not None else Impact()
-        if not isinstance(proto, Impact):
-            raise ParameterError("impact takes an Impact protocol")
-        drv = proto.drive(s, fs)
-        exc = np.zeros(drv.velocity.size)
-        sig = run(prog, prob, s, output="free", drive=drv, progress=progress)
+    proto, exc, sig = _run_protocol(experiment, protocol, prog, prob, ctrl, s, progress)
     wall = time.perf_counter() - t0
     n = exc.size
-    cols = {"time_s": np.arange(n) / fs, "excitation_hz": exc, **sig}
-    log = BenchLog(cols, meta)
+    log = BenchLog({"time_s": np.arange(n) / fs, "excitation_hz": exc, **sig}, meta)
     result: IdentificationResult | ImpactResult
-    if experiment == "impact":
-        result = impact_metrics(log, proto.rest_velocity)  # type: ignore[union-attr]
+    if isinstance(proto, Impact):
+        result = impact_metrics(log, proto.rest_velocity)
     else:
         sigma = prob.sensors.torque if s.noise else None
         result = identify(log, "torque" if experiment == "torque-id" else "impedance", torque_sigma=sigma)
@@ -481,3 +460,26 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
                       adaptation_summary(ctrl, prob, g, prog, log))
 
 
+def _run_protocol(experiment: str, protocol: TorqueId | ImpedanceId | Impact | None, prog: ControllerProgram,
+                  prob: Problem, ctrl: Controller, s: BenchSettings, progress: Callable[[float], None] | None
+                  ) -> tuple[TorqueId | ImpedanceId | Impact, np.ndarray, dict[str, np.ndarray]]:
+    """Run one experiment's protocol (the paper's by default): the protocol, the excitation per sample, the signals."""
+    fs = prog.sample_hz
+    if experiment == "torque-id":
+        proto = protocol if protocol is not None else TorqueId.paper(prob, ctrl.name, fs)
+        if not isinstance(proto, TorqueId):
+            raise ParameterError("torque-id takes a TorqueId protocol")
+        tau_d, exc = proto.signals(fs)
+        return proto, exc, run(prog, prob, s, output="locked", tau_d=tau_d, progress=progress)
+    if experiment == "impedance-id":
+        proto = protocol if protocol is not None else ImpedanceId.paper(fs)
+        if not isinstance(proto, ImpedanceId):
+            raise ParameterError("impedance-id takes an ImpedanceId protocol")
+        vel, acc, exc = proto.signals(fs, s.substeps)
+        return proto, exc, run(prog, prob, s, output="prescribed", tau_d=np.zeros(exc.size), velocity=vel,
+                               acceleration=acc, progress=progress)
+    proto = protocol if protocol is not None else Impact()
+    if not isinstance(proto, Impact):
+        raise ParameterError("impact takes an Impact protocol")
+    drv = proto.drive(s, fs)
+    return proto, np.zeros(drv.velocity.size), run(prog, prob, s, output="free", drive=drv, progress=progress)

@@ -339,7 +339,8 @@ def _program_arrays(prog: ControllerProgram) -> dict[str, Any]:
     }
 
 
-def _params(plant: Plant, sensors: Sensors, s: BenchSettings) -> np.ndarray:
+def _params(plant: Plant, sensors: Sensors, s: BenchSettings, sample_hz: float, drive: Drive | None) -> np.ndarray:
+    """The kernel's plant, sensor and drive parameters (indices ``P_*`` of :mod:`sea_tune.bench._kernel`)."""
     from . import _kernel as K
 
     par = np.zeros(K.N_PAR)
@@ -352,11 +353,14 @@ def _params(plant: Plant, sensors: Sensors, s: BenchSettings) -> np.ndarray:
     par[K.P_VS], par[K.P_VEPS] = s.stribeck_velocity, s.friction_smoothing
     par[K.P_COG], par[K.P_COGN] = s.cogging, s.cogging_cycles
     par[K.P_RTAU] = plant.stiffness * 2 * math.pi / s.deflection_counts if s.deflection_counts else 0.0
-    # one motor count per controller sample, as a velocity; set by run() which knows the rate
+    # one motor count per controller sample, as a velocity
     par[K.P_RQD] = 2 * math.pi / s.motor_counts if s.motor_counts else 0.0
+    par[K.P_RQD] *= sample_hz
     if s.noise:
         par[K.P_SIG_T], par[K.P_SIG_Q], par[K.P_SIG_A] = (sensors.torque, sensors.motor_velocity,
                                                           sensors.output_acceleration)
+    if drive is not None:
+        par[K.P_KV], par[K.P_KI], par[K.P_DLIM], par[K.P_REL] = drive.kv, drive.ki, drive.limit, drive.release_at
     return par
 
 
@@ -427,7 +431,31 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     plant, fs = problem.plant, program.sample_hz
     settings.check_steps(plant, fs)
     m = settings.substeps
-    h = 1.0 / (fs * m)
+    tau_d, vprof, aprof = _inputs(output, m, tau_d, velocity, acceleration, drive)
+    n = int(tau_d.size)
+    pa = _program_arrays(program)
+    par = _params(plant, problem.sensors, settings, fs, drive)
+    st = _run_state(n, pa, program, settings)
+    mats = plant_matrices(plant, settings, 1.0 / (fs * m), output)  # the sub-step's exact propagators
+    code = OUTPUTS.index(output)
+    k = 0
+    while k < n:
+        nn = min(chunk, n - k)
+        K.run_chunk(k, nn, m, code, mats["phi"], mats["gu"], mats["gc"], mats["gv0"], mats["gv1"], vprof, aprof,
+                    tau_d, st["noise"], par, pa["sos"], pa["sec_start"], pa["path_in"], pa["path_gain"], pa["n_law"],
+                    pa["adapt"], st["apar"], pa["i_ref"], pa["i_rate"], pa["i_der"], 1 if drive is not None else 0,
+                    st["x"], st["zs"], st["buf"], st["ist"], st["ahat"], st["dst"], st["out"])
+        k += nn
+        if progress is not None:
+            progress(k / n)
+    sig = {name: st["out"][:, i].copy() for i, name in enumerate(SIGNALS)}
+    sig["tau_d"] = tau_d
+    return sig
+
+
+def _inputs(output: str, substeps: int, tau_d: np.ndarray | None, velocity: np.ndarray | None,
+            acceleration: np.ndarray | None, drive: Drive | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The run's ``tau_d`` per sample, and the output's velocity and acceleration profiles, checked (see :func:`run`)."""
     if drive is not None:
         if output != "free":
             raise ParameterError("a drive moves a free output: use output='free'")
@@ -440,7 +468,7 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     else:
         tau_d = np.array(tau_d, float)
         vprof = np.zeros(1)
-    n = int(tau_d.size)
+    n, m = int(tau_d.size), substeps
     aprof = np.zeros(1)
     if output == "prescribed":
         if velocity is None or acceleration is None:
@@ -449,34 +477,24 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
         aprof = np.ascontiguousarray(acceleration, float)
         if vprof.shape != (n * m + 1,) or aprof.shape != (n,):
             raise ParameterError(f"velocity needs {n * m + 1} values (sub-step boundaries), acceleration {n}")
-    pa = _program_arrays(program)
-    par = _params(plant, problem.sensors, settings)
-    par[K.P_RQD] *= fs
-    if drive is not None:
-        par[K.P_KV], par[K.P_KI], par[K.P_DLIM], par[K.P_REL] = drive.kv, drive.ki, drive.limit, drive.release_at
+    return tau_d, vprof, aprof
+
+
+def _run_state(n: int, pa: Mapping[str, Any], program: ControllerProgram, settings: BenchSettings) -> dict[str, np.ndarray]:
+    """The kernel's arrays for a run of ``n`` samples from rest: noise, log, plant and controller states."""
+    from . import _kernel as K
+
     rng = np.random.default_rng(settings.seed)
-    noise = rng.standard_normal((n, 3)) if settings.noise else np.zeros((n, 3))
-    out = np.zeros((n, K.N_LOG))
-    x = np.zeros(4)
-    zs = np.zeros((max(pa["n_sections"], 1), 2))
-    buf = np.zeros(program.delay_samples)
-    ist = np.zeros(1, np.int64)
-    ahat = pa["ahat"].copy()
     apar = pa["apar"]
-    apar[3] = 1.0 / fs  # the sample period, which the drive's integral also uses
-    dst = np.zeros(2)
-    mats = plant_matrices(plant, settings, h, output)
-    code = OUTPUTS.index(output)
-    k = 0
-    while k < n:
-        nn = min(chunk, n - k)
-        K.run_chunk(k, nn, m, code, mats["phi"], mats["gu"], mats["gc"], mats["gv0"], mats["gv1"], vprof, aprof,
-                    tau_d, noise, par, pa["sos"], pa["sec_start"], pa["path_in"], pa["path_gain"], pa["n_law"],
-                    pa["adapt"], apar, pa["i_ref"], pa["i_rate"], pa["i_der"], 1 if drive is not None else 0,
-                    x, zs, buf, ist, ahat, dst, out)
-        k += nn
-        if progress is not None:
-            progress(k / n)
-    sig = {name: out[:, i].copy() for i, name in enumerate(SIGNALS)}
-    sig["tau_d"] = tau_d
-    return sig
+    apar[3] = 1.0 / program.sample_hz  # the sample period, which the drive's integral also uses
+    return {
+        "noise": rng.standard_normal((n, 3)) if settings.noise else np.zeros((n, 3)),
+        "out": np.zeros((n, K.N_LOG)),
+        "x": np.zeros(4),
+        "zs": np.zeros((max(pa["n_sections"], 1), 2)),
+        "buf": np.zeros(program.delay_samples),
+        "ist": np.zeros(1, np.int64),
+        "ahat": pa["ahat"].copy(),
+        "apar": apar,
+        "dst": np.zeros(2),
+    }

@@ -40,7 +40,6 @@ from ..bench.program import INPUTS, ControllerProgram, PathProgram
 __all__ = ["FORMATS", "to_c", "to_json"]
 
 FORMATS = ("json", "c")
-_C_INPUTS = ("tau_d", "tau_k", "q_dot", "theta_ddot")
 
 
 def to_json(prog: ControllerProgram, *, cmsis: bool = False, meta: dict[str, Any] | None = None) -> str:
