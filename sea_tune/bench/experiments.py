@@ -376,10 +376,9 @@ def adaptation_summary(controller: Controller, problem: Problem, gains: Gains, p
     ``frozen_loop_stable`` says whether the linear loop the analysis would
     give with the adaptive terms frozen is stable at every corner of that
     range (None when nothing adapted). False means the adaptation left the
-    range where even its frozen loop is stable: it diverged (Table 3's
-    ``rho = 0.999`` read as the rate of the printed law does, within a
-    second, on the 1 kHz bench). True does not prove the time-varying loop
-    stable. None for controllers without adaptation.
+    range where even its frozen loop is stable: it diverged. True does not
+    prove the time-varying loop stable. None for controllers without
+    adaptation.
     """
     from ..design.rules import closed_loop
 

@@ -28,16 +28,11 @@ of the measured torque:
 A stable loop leaves sensor noise, at about the torque sensor's sigma; a
 loop that oscillates by itself leaves its oscillation. The loop is called
 *oscillating* when, over the pauses, the median amplitude exceeds
-``10 sigma`` of the torque sensor (20 dB above the noise floor: a stable
-loop's noise torque, at most about 1.5 sigma in the paper's designs, stays
-far below it, and an oscillation the eye sees in the paper's plots is far
-above it) and the median persistence is at least 0.75 (the oscillation
-loses less than a quarter of its amplitude in the last 25 ms of a 0.1 s
-pause: it is sustained, not the ringing of a lightly damped loop). On the
-bench at a 40 Hz target the two groups are far apart: oscillating loops
-measured 21 sigma and more with persistence 0.95-1.6, noise 1.1-1.5 sigma
-with 0.86-1.0, and lightly damped loops (3 samples of delay) 5-8 sigma
-with 0.48-0.52.
+``10 sigma`` of the torque sensor (20 dB above the noise floor) and the
+median persistence is at least 0.75 (the oscillation loses less than a
+quarter of its amplitude in the last 25 ms of a 0.1 s pause: it is
+sustained, not the ringing of a lightly damped loop). The figures these
+thresholds were set from: ``docs/design-notes-fronts.md``.
 """
 
 from __future__ import annotations

@@ -19,32 +19,21 @@ with ``tau_k = k (q - theta)``, plus what the linear model leaves out:
   with a load inertia, a viscous load damping and two rigid end stops, each a
   stiff unilateral contact (spring and damper that push, never pull).
 
-**How it is integrated, and why.** The controller runs at ``sample_hz``
-and holds its torque (zero-order hold); the plant is stepped at the fixed
-sub-rate ``substeps * sample_hz`` (10 kHz under 1 kHz by default). On each
-sub-step the *linear* part (spring, inertias, damping, and the active
-contact's spring and damper) is propagated exactly with its matrix
-exponential, and the nonlinear forces (friction, cogging) are held at their
-value from the start of the sub-step: an exponential-Euler scheme. This was
-chosen over a general ODE solver because
-
-* with the nonlinear terms off (``--linear``) it is *exact* at any step
-  size, so the linear bench reproduces the sampled-data analysis (to 1e-6
-  in steady state; within the paper's identification window the sines'
-  start-up transients leave up to 0.8 %);
-* the stiff parts (contact at 10^4 N m/rad, the friction's regularised
-  slope) sit in the exact propagator or are bounded by an explicit
-  stability check (``substeps`` and ``friction_smoothing`` are validated
-  together), so a fixed small step never goes unstable;
-* it costs one 4x4 product per sub-step, which is what lets the paper's
-  35-minute torque identification run in seconds;
-* events would buy little: the contact's state is re-decided every
-  sub-step (0.1 ms against a contact lasting about 17 ms), and the error it
-  leaves is first order in the step, like the held friction.
-
-The scheme is first order in the sub-step for the nonlinear forces;
-``tests/test_bench.py::test_plant_converges_in_step_size`` measures it, and
-``benchmarks/bench_bench.py`` records the errors against sub-steps.
+**How it is integrated.** The controller runs at ``sample_hz`` and holds
+its torque (zero-order hold); the plant is stepped at the fixed sub-rate
+``substeps * sample_hz`` (10 kHz under 1 kHz by default). On each sub-step
+the *linear* part (spring, inertias, damping, and the active contact's
+spring and damper) is propagated exactly with its matrix exponential, and
+the nonlinear forces (friction, cogging) are held at their value from the
+start of the sub-step: an exponential-Euler scheme. With the nonlinear
+terms off (``--linear``) it is exact at any step size; with them on it is
+first order in the sub-step. The contact's state is re-decided every
+sub-step. ``substeps`` and ``friction_smoothing`` are validated together
+(:meth:`BenchSettings.check_steps`) so that the explicit parts are stable.
+``tests/test_bench.py::test_plant_converges_in_step_size`` measures the
+order, and ``benchmarks/bench_bench.py`` records the errors against
+sub-steps. Why this scheme rather than a general ODE solver:
+``docs/design-notes-fronts.md``.
 """
 
 from __future__ import annotations
