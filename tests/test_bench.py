@@ -55,7 +55,7 @@ def test_linear_bench_is_exact_in_steady_state():
     sim = simulate("torque-id", "pd-dob", PROB, linear=True, protocol=proto, settings=rig)
     from sea_tune.bench.identify import segments
 
-    for (a, b, f), p in zip(segments(sim.log["excitation_hz"]), sim.result.points):
+    for (a, b, f), _p in zip(segments(sim.log["excitation_hz"]), sim.result.points):
         n = (b - a) // 3  # the last 15 of 45 periods
         k = np.arange(n)
         e = np.exp(-2j * math.pi * f / 1000.0 * k)

@@ -57,29 +57,12 @@ def zoom_first(pred: Callable[[np.ndarray], np.ndarray], a: float, b: float, rto
 
 def brentq(f: Callable[[float], float], a: float, b: float, xtol: float = 2e-12, rtol: float = 8.881784197001252e-16,
            maxiter: int = 100) -> float:
-    """A root of ``f`` in ``[a, b]`` by Brent's method: scipy.optimize.brentq's algorithm, step for step.
+    """A root of ``f`` on the bracket ``[a, b]`` by scipy.optimize.brentq's algorithm, step for step.
 
-    The same floating-point operations in the same order as scipy's C ``brentq``, so the same root to the
-    last bit (tested against scipy), without importing scipy.optimize, which costs 0.4 s of every command
-    that needs one scalar root.
-
-    Parameters
-    ----------
-    f : callable
-        ``f(x) -> float``, of opposite signs at ``a`` and ``b``.
-    a, b : float
-        The bracket.
-    xtol, rtol : float
-        The root is within ``xtol + rtol |x|`` (scipy's defaults).
-    maxiter : int
-        Iterations before giving up.
-
-    Raises
-    ------
-    ValueError
-        If ``f(a)`` and ``f(b)`` have the same sign.
-    RuntimeError
-        If the root is not found within ``maxiter`` iterations.
+    The same floating-point operations in the same order as scipy's C ``brentq`` give the same root to
+    the last bit (tested), without importing scipy.optimize (0.4 s of any command that needs one root).
+    ``xtol``, ``rtol`` and ``maxiter`` are scipy's. Raises ValueError if ``f(a)`` and ``f(b)`` have the
+    same sign, RuntimeError if no root is found within ``maxiter`` iterations.
     """
     xpre, xcur = float(a), float(b)
     xblk = fblk = spre = scur = 0.0

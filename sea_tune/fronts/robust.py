@@ -163,6 +163,11 @@ def error_box(errors: Mapping[str, float], samples: int, corners: bool, seed: in
     return out
 
 
+def _plant_input(prob: Problem, controller: str, gains: dict[str, float], errors: dict[str, float]) -> Any:
+    """The input builder of one plant's task (a closure over that plant's errors)."""
+    return lambda _deps: {"problem": prob, "controller": controller, "gains": gains, "errors": errors}
+
+
 def robustness(
     problem: Problem | str | Path | None = None,
     controller: str = "cpid",
@@ -214,8 +219,7 @@ def robustness(
     _check_study(errs, samples, seed)
     flat = _gains(ctrl, prob, gains).as_dict()
     box = error_box(errs, samples, corners, seed)
-    tasks = [Task(f"plant{i}", plant_task, (lambda e: lambda _d: {"problem": prob, "controller": ctrl.name, "gains": flat, "errors": e})(e))
-             for i, (_, e) in enumerate(box)]
+    tasks = [Task(f"plant{i}", plant_task, _plant_input(prob, ctrl.name, flat, e)) for i, (_, e) in enumerate(box)]
     got = run_graph(executor or SerialExecutor(), tasks, progress)
     cases = [_case(kind, e, got[f"plant{i}"]) for i, (kind, e) in enumerate(box)]
     return summarise(ctrl.name, flat, errs, prob.model, cases)

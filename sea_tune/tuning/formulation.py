@@ -139,7 +139,7 @@ def by_model(r: Resolved, ideal: T, implementation: T) -> T:
     ``w T`` proved by ball arithmetic), so the NLP's terms and the
     verification each come in two kinds, and both are chosen here.
     """
-    return ideal if r.model == "ideal" else implementation
+    return ideal if r.model == "ideal" else implementation  # the tuner's one question about the model (see above)
 
 
 def scenarios_of(problem: Problem, spec: TuneSpec) -> list[Scenario]:

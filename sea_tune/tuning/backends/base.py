@@ -95,7 +95,7 @@ class Session(ABC):
 
     info: dict[str, Any]
 
-    def prepare(self, grids: dict[str, np.ndarray]) -> None:
+    def prepare(self, grids: dict[str, np.ndarray]) -> None:  # noqa: B027 - an optional hook, not abstract
         """Adjust the initial grids before the first round (default: leave them)."""
 
     @abstractmethod
