@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from ..exact.poly import abs2
 from ..exact.roots import normalised, positive_real_roots, ratio_extrema, x_scale_pow2
 from ..units import TWO_PI
-from .search import zoom_argmax, zoom_first
+from .search import brentq, zoom_argmax, zoom_first
 
 
 class RationalLike(Protocol):
@@ -40,8 +40,6 @@ def bandwidth(h: RationalLike) -> float:
     a polynomial in ``w^2``; the smallest one where ``|H|`` actually crosses
     downwards is polished with Brent's method. ``inf`` if it never falls.
     """
-    from scipy.optimize import brentq  # scipy costs 0.4 s of start-up: load it when first needed
-
     h0 = abs(h.dc_gain)
     if not math.isfinite(h0) or h0 == 0.0:
         raise ParameterError("bandwidth needs a finite, non-zero DC gain")

@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..analysis.metrics import bandwidth, resonance_peak_db
+from ..analysis.search import brentq
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
 from ..model.gains import AddonGains, CPIDGains, Gains
@@ -72,8 +73,6 @@ def loop_bandwidth_hz(controller: Controller, problem: Problem, gains: Gains) ->
 def _retarget(make: Callable[[float], Gains], controller: Controller, problem: Problem, target_hz: float,
               lo: float, hi: float) -> tuple[Gains, float] | None:
     """The setting x in [lo, hi] (log-scanned, then Brent) at which ``make(x)`` has the target bandwidth on the model."""
-    from scipy.optimize import brentq
-
     def f(x: float) -> float:
         try:
             bw = loop_bandwidth_hz(controller, problem, make(x))

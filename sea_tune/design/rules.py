@@ -25,6 +25,7 @@ from ..units import TWO_PI
 from ..analysis.alpha import alpha_max, alpha_max_sampled
 from ..analysis.loops import Loop, build_closed_loop
 from ..analysis.sampled import SampledLoop
+from ..analysis.search import brentq
 
 __all__ = ["RULES", "addon_alpha", "addon_spec", "analytic_gains", "base_controller", "closed_loop", "damping_key", "omega_d_fsf", "omega_d_pd"]
 
@@ -43,8 +44,6 @@ def omega_d_pd(omega_bw: float, zeta_d: float, plant: Plant) -> float:
     The bandwidth of this loop increases monotonically with w, so the root is
     bracketed between ``delta = 0`` and a large multiple of ``omega_bw``.
     """
-    from scipy.optimize import brentq  # loaded when first needed: it costs 0.4 s of start-up
-
     sigma_n = plant.zeta_n * plant.omega_n
 
     def rhs(w: float) -> float:
