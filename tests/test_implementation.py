@@ -575,3 +575,21 @@ def test_absurd_delay_is_refused_up_front():
     doc["implementation"]["sample_hz"] = 1e7
     with pytest.raises(st.ParameterError, match=r"implementation\.sample_hz = 1e\+07 is above the supported frequency range"):
         problem_from_dict(doc, "test.toml")
+
+
+def test_a_decided_passivity_proof_is_kept_and_answers_the_same():
+    """The proof cache (sampled.PROOFS): a second proof of the same loop and band is the first one, without
+    recomputing it; an undecided verdict is not kept, and another band or margin is another question."""
+    from sea_tune.analysis import sampled
+
+    prob = st.default_problem()
+    gains = st.analytic_gains("pd-dob", prob)
+    loop = sampled.SampledLoop("pd-dob", prob, gains)
+    first = loop.certify_re_z(0.0, 50.0)
+    again = sampled.SampledLoop("pd-dob", prob, gains).certify_re_z(0.0, 50.0)
+    assert again is first and first.ok
+    fresh = loop._certify_re_z(0.0, 50.0, 0.0, 4000)
+    assert (fresh.ok, fresh.witness, fresh.evaluations) == (first.ok, first.witness, first.evaluations)
+    other = loop.certify_re_z(0.0, 40.0)
+    assert other is not first
+    assert loop.certify_re_z(0.0, 50.0, margin=10.0) is not first

@@ -7,7 +7,7 @@ controller at ``z = exp(jwT)``, the zero-order hold
 ``G_h = (1 - exp(-jwT))/(jwT)`` and the delay ``z^-n``. The torque feedback
 sees the held command through the plant discretised with the zero-order
 hold (:mod:`sea_tune.model.zoh`), so the hold's images that the sampled
-feedback folds back are in it (:func:`loop_fractions` has the formulas).
+feedback folds back are in it (:func:`sea_tune.analysis.fractions.loop_fractions` has the formulas).
 It is valid below the Nyquist frequency and leaves out aliasing in what a
 log at the controller rate sees: the images of the output torque. How it
 compares with the simpler fundamental and with simulation is in
@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..exact.discrete import schur_stable
-from ..exact.interval import IntervalVerdict, arb_of, certify_nonnegative
+from ..exact.interval import IntervalVerdict, VerdictCache, arb_of, certify_nonnegative
 from ..exact.poly import Poly, taylor_shift, trim
 from ..exact.rational import Q
 from ..model.controllers import Controller, get_controller
@@ -57,9 +57,14 @@ from .loops import FrequencyResponse, Response, as_frequencies_hz
 from .margins import Margins, margins_from_loop
 from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
+from .fractions import loop_fractions
 from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
 
-__all__ = ["Margins", "SampledLoop", "SampledPassivity", "SampledResponse", "loop_fractions"]
+__all__ = ["Margins", "PROOFS", "SampledLoop", "SampledPassivity", "SampledResponse"]
+
+
+#: the process's decided proofs (:meth:`SampledLoop.certify_re_z`)
+PROOFS = VerdictCache()
 
 
 # -------------------------------------------------------------- responses
@@ -94,70 +99,6 @@ class SampledResponse:
             "(it mixes s with exp(sT)); use its response at given frequencies, or --ideal / ideal=True for tf()"
         )
 
-
-# ------------------------------------------------------- the loop's responses
-
-_PATH_OF = {"torque": "t", "motor_velocity": "q", "output_acceleration": "a"}
-
-
-def loop_fractions(ev: Any, s: Any, hold: Any, z_n: Any, plant: Any, sensors: Sequence[str],
-                   which: Sequence[str] = ("H", "Z")) -> dict[str, tuple[Any, Any]]:
-    """H, Z and the noise sensitivities of the sampled-data loop as (numerator, denominator) pairs.
-
-    The formulas, written once and generic in the number type: numpy complex
-    arrays for the float responses, arb series for the proofs, CasADi pairs
-    in the tuner. Numerators and denominators are *entire* functions of
-    ``theta = w T`` (polynomials in z and s, the hold, exponentials): no
-    division, so nothing cancels near the plant's lightly damped poles.
-
-    Parameters
-    ----------
-    ev : callable
-        ``ev(name)``: the polynomial ``name`` at ``z = exp(jwT)``, for the
-        controller's common denominator ``"L"`` and numerators ``"d", "t",
-        "q", "a"``, and the zero-order-hold plant's ``"A"`` (``det(zI - Phi)``),
-        ``"Nd"`` (deflection) and ``"Nq"`` (motor velocity).
-    s : the Laplace variable ``jw``
-    hold : the zero-order hold ``(1 - exp(-jwT))/(jwT)``
-    z_n : ``z^n`` for the delay
-    plant : object with ``inertia, damping, stiffness`` in the number type
-    sensors : sensors fed back, for the ``"T:<sensor>"`` keys
-    which : which of ``"H"`` and ``"Z"`` to compute
-
-    Notes
-    -----
-    The held motor torque's fundamental is ``hold * U``, with ``U`` the
-    discrete command, which the exact discrete loop fixes (the plant
-    discretised with the zero-order hold, ``G_tau = k Nd / A``,
-    ``G_q = Nq / A``). With the characteristic polynomial
-    ``char = z^n A L + k Nd c_t + Nq c_q`` and ``P = j s^2 + b s + k``::
-
-        H   = k hold c_d A / (P char)
-        Z   = k [P (j s + b) char - hold A (k (j s + b) c_t - k c_q + s P c_a)] / (P^2 char)
-        T_n = k hold c_n A / (P char)
-
-    This is the exact steady-state fundamental of the continuous spring torque
-    under sinusoidal excitation: the images the hold makes are sampled again
-    and fold back through ``G``, which the simpler fundamental approximation
-    (``G`` replaced by its own fundamental, the plant at ``jw`` times the hold)
-    leaves out.
-    """
-    j, b, k = plant.inertia, plant.damping, plant.stiffness
-    L, A = ev("L"), ev("A")
-    ct, cq, ca = ev("t"), ev("q"), ev("a")
-    char = z_n * A * L + k * ev("Nd") * ct + ev("Nq") * cq
-    p = (j * s + b) * s + k
-    hA = hold * A
-    pc = p * char
-    out: dict[str, tuple[Any, Any]] = {}
-    if "H" in which:
-        out["H"] = (k * hA * ev("d"), pc)
-    if "Z" in which:
-        js_b = j * s + b
-        out["Z"] = (k * (p * js_b * char - hA * (k * js_b * ct - k * cq + s * p * ca)), p * pc)
-    for sensor in sensors:
-        out[f"T:{sensor}"] = (k * hA * ev(_PATH_OF[sensor]), pc)
-    return out
 
 # -------------------------------------------------------------------- loop
 
@@ -252,7 +193,7 @@ class SampledLoop:
         return {kk: np.asarray([float(c) for c in v][::-1], float) for kk, v in polys.items()}
 
     def fractions(self, w: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Numerators and denominators of H, Z and the noise sensitivities at ``w`` (rad/s); see :func:`loop_fractions`."""
+        """Numerators and denominators of H, Z and the noise sensitivities at ``w`` (rad/s); see :func:`~sea_tune.analysis.fractions.loop_fractions`."""
         w = np.asarray(w, float)
         th = w * self.period_s
         zm1 = -2 * np.sin(th / 2) ** 2 + 1j * np.sin(th)  # exp(j theta) - 1 without cancellation
@@ -261,7 +202,7 @@ class SampledLoop:
                               np.exp(1j * th * self.law.delay_samples), self.plant, self.controller.sensors)
 
     def responses(self, w: np.ndarray) -> dict[str, np.ndarray]:
-        """H, Z and every sensor's noise sensitivity at ``w`` (rad/s), complex arrays (see :func:`loop_fractions`)."""
+        """H, Z and every sensor's noise sensitivity at ``w`` (rad/s), complex arrays (see :func:`~sea_tune.analysis.fractions.loop_fractions`)."""
         return {key: n / d for key, (n, d) in self.fractions(w).items()}
 
     def loop_gain(self, w: np.ndarray) -> np.ndarray:
@@ -389,7 +330,21 @@ class SampledLoop:
         return SampledPassivity(bool(stable and verdict.ok), stable, band, float(mn), float(at), first, verdict.ok is not None, reason)
 
     def certify_re_z(self, lo_hz: float, hi_hz: float, margin: float = 0.0, budget: int = 4000) -> IntervalVerdict:
-        """The rigorous part of :meth:`passivity`: ``Re Z >= margin`` on ``[lo_hz, hi_hz]``, in ``theta = w T``."""
+        """The rigorous part of :meth:`passivity`: ``Re Z >= margin`` on ``[lo_hz, hi_hz]``, in ``theta = w T``.
+
+        A decided verdict depends only on the loop and the band, not on the budget, so it is kept
+        (:data:`PROOFS`): the analysis proves an add-on's loop at its alpha once, where the alpha search
+        and the summary each asked for it.
+        """
+        key = (self.controller.name, self.plant, self.gains, self.impl, float(lo_hz), float(hi_hz), float(margin))
+        got = PROOFS.get(key)
+        if got is None:
+            got = self._certify_re_z(lo_hz, hi_hz, margin, budget)
+            if got.ok is not None:
+                PROOFS.put(key, got)
+        return got
+
+    def _certify_re_z(self, lo_hz: float, hi_hz: float, margin: float, budget: int) -> IntervalVerdict:
         expand = self.expansion("Z", shift=margin)
         scale = TWO_PI * self.period_s
 
@@ -451,7 +406,7 @@ class SampledLoop:
         return plant, arb_of(1 / Q(law.period_s)), polys
 
     def fraction_series(self, c: float, t0: Any, n: int, which: Sequence[str] = ("H", "Z")) -> dict[str, tuple[Any, Any]]:
-        """:func:`loop_fractions` at ``theta = c + t0 + t`` as arb series in t (``n`` terms).
+        """:func:`~sea_tune.analysis.fractions.loop_fractions` at ``theta = c + t0 + t`` as arb series in t (``n`` terms).
 
         ``t0`` is 0 or a ball ``[-r, r]``. Every polynomial in z is first
         re-centred at ``z_c = exp(jc)``, so that ball arithmetic sees only the
@@ -477,7 +432,7 @@ class SampledLoop:
     def expansion(self, which: str, *, shift: float = 0.0, order: int = 10) -> Any:
         """Taylor expansions, in ``theta = w T``, of a function with the sign of ``Re F - shift``, for the proofs.
 
-        With ``F = N/D`` from :func:`loop_fractions` (``which`` is ``"Z"``,
+        With ``F = N/D`` from :func:`~sea_tune.analysis.fractions.loop_fractions` (``which`` is ``"Z"``,
         ``"H"`` or ``"T:<sensor>"``) the function is ``Re(N conj D) - shift |D|^2``:
         ``|D|^2 > 0`` on the real axis, and N and D are entire, so the
         expansions stay tight where F's own formula would divide by nearly

@@ -37,6 +37,8 @@ References
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -105,6 +107,32 @@ class IntervalVerdict:
     argmin: float
     witness: float | None
     evaluations: int
+
+
+class VerdictCache:
+    """Decided verdicts by a key that fixes the question (the function, the interval, the bound).
+
+    Bounded (least recently used out first) and shared by the threads of a process. Only decided
+    verdicts belong here: an undecided one may be decided with a larger budget.
+    """
+
+    def __init__(self, size: int = 512) -> None:
+        self._d: OrderedDict[tuple[Any, ...], IntervalVerdict] = OrderedDict()
+        self._size = size
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple[Any, ...]) -> IntervalVerdict | None:
+        with self._lock:
+            if key in self._d:
+                self._d.move_to_end(key)
+                return self._d[key]
+        return None
+
+    def put(self, key: tuple[Any, ...], verdict: IntervalVerdict) -> None:
+        with self._lock:
+            self._d[key] = verdict
+            while len(self._d) > self._size:
+                self._d.popitem(last=False)
 
 
 def certify_nonnegative(expand: Expand, values: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *,

@@ -79,7 +79,7 @@ def sampled_quantities(fr: Mapping[str, tuple[Any, Any]], dc: tuple[Any, Any], c
                        ref: Mapping[str, tuple[Any, Any]] | None = None) -> dict[str, Any]:
     """The quantities of :func:`x_polys`, for the sampled loop, from its (numerator, denominator) pairs.
 
-    ``fr`` is :func:`sea_tune.analysis.sampled.loop_fractions` output at some
+    ``fr`` is :func:`sea_tune.analysis.fractions.loop_fractions` output at some
     frequencies (any number type: numpy, arb series, CasADi pairs), ``dc`` the
     numerator and denominator of H at DC, ``conj`` the conjugation of that
     type, ``ref`` the reference loop's fractions at the same frequencies (for

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ....analysis.sampled import SampledLoop, loop_fractions
+from ....analysis.fractions import loop_fractions
+from ....analysis.sampled import SampledLoop
 from ....analysis.series import hold as _hold
 from ....exact.discrete import cayley_delta
 from ....model.zoh import discrete_char_poly, zoh_plant_delta
