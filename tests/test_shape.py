@@ -79,3 +79,9 @@ def test_the_branch_counter_sees_what_it_counts():
                  "return [b for b in chain if r.model in b.models]"):
         assert BRANCH.search(text), text
     assert not BRANCH.search("self.model_name = 3")
+
+
+def test_the_architecture_page_lists_every_module():
+    page = (PKG.parent / "docs" / "architecture.md").read_text()
+    missing = [m for m in _sources() if f"`{m}`" not in page]
+    assert not missing, f"docs/architecture.md does not list: {missing}"

@@ -32,7 +32,7 @@ loop that oscillates by itself leaves its oscillation. The loop is called
 median persistence is at least 0.75 (the oscillation loses less than a
 quarter of its amplitude in the last 25 ms of a 0.1 s pause: it is
 sustained, not the ringing of a lightly damped loop). The figures these
-thresholds were set from: ``docs/design-notes-fronts.md``.
+thresholds were set from: ``docs/design-notes.md``.
 """
 
 from __future__ import annotations

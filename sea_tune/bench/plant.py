@@ -33,7 +33,7 @@ sub-step. ``substeps`` and ``friction_smoothing`` are validated together
 ``tests/test_bench.py::test_plant_converges_in_step_size`` measures the
 order, and ``benchmarks/bench_bench.py`` records the errors against
 sub-steps. Why this scheme rather than a general ODE solver:
-``docs/design-notes-fronts.md``.
+``docs/design-notes.md``.
 """
 
 from __future__ import annotations
