@@ -7,6 +7,27 @@ import os
 import pytest
 
 
+@pytest.fixture(scope="session")
+def solved_cpid_ideal():
+    """``(problem, result)``: the default problem's continuous model and its tuned cascaded PID, solved once a run.
+
+    Results are frozen, so sharing one cannot leak a test's changes into another.
+    """
+    import sea_tune as st
+
+    prob = st.default_problem().ideal()
+    return prob, st.solve(prob, "cpid")
+
+
+@pytest.fixture(scope="session")
+def solved_cpid_default():
+    """``(problem, result)``: the default problem (implementation model) and its tuned cascaded PID, solved once a run."""
+    import sea_tune as st
+
+    prob = st.default_problem()
+    return prob, st.solve(prob, "cpid")
+
+
 @pytest.fixture
 def umask():
     """Set the process umask for one test (call it with the mask), and restore it afterwards."""

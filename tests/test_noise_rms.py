@@ -82,9 +82,8 @@ def test_a_problem_file_takes_the_bound(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def ideal_cpid():
-    prob = st.default_problem().ideal()
-    return prob, solve(prob, "cpid")
+def ideal_cpid(solved_cpid_ideal):
+    return solved_cpid_ideal
 
 
 def test_the_bound_binds_and_holds_as_the_report_measures_it(ideal_cpid):

@@ -26,8 +26,8 @@ def prob() -> st.Problem:
 
 
 @pytest.fixture(scope="module")
-def cpid(prob) -> TuneResult:
-    return solve(prob, "cpid")
+def cpid(solved_cpid_ideal) -> TuneResult:
+    return solved_cpid_ideal[1]
 
 
 def test_cpid_default_meets_every_acceptance_figure(prob, cpid):
@@ -276,8 +276,8 @@ def test_answer_does_not_depend_on_seed_or_starts_ideal(prob, cpid, seed, multis
 
 
 @pytest.fixture(scope="module")
-def impl_cpid() -> TuneResult:
-    return solve(st.default_problem(), "cpid")
+def impl_cpid(solved_cpid_default) -> TuneResult:
+    return solved_cpid_default[1]
 
 
 @pytest.mark.parametrize(("seed", "multistart"), [(3, 1), (7, 8)])
