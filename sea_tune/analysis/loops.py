@@ -200,6 +200,8 @@ class Loop(Protocol):
     model: str
     #: the model describes the loop below this frequency, Hz (inf for the ideal one)
     valid_below_hz: float
+    #: how the bandwidth and peak figures are found when not proved: ``"roots"`` or ``"sampled"`` (grids)
+    figures_found_by: str
 
     @property
     def stable(self) -> bool:
@@ -211,6 +213,8 @@ class Loop(Protocol):
     def margins(self) -> Margins: ...
 
     def bandwidth_hz(self) -> float: ...
+
+    def checked_bandwidth_hz(self) -> tuple[float, str]: ...
 
     def peak_db(self) -> float: ...
 
@@ -293,6 +297,7 @@ class ClosedLoop:
     plant: Plant
     model: ClassVar[str] = "ideal"
     valid_below_hz: ClassVar[float] = math.inf
+    figures_found_by: ClassVar[str] = "roots"
 
     def tf(self, which: str) -> control.TransferFunction:
         """Export ``"H"``, ``"Z"`` or ``"T_<sensor>"`` as a :class:`control.TransferFunction`."""
@@ -333,6 +338,10 @@ class ClosedLoop:
     def bandwidth_hz(self) -> float:
         """-3 dB bandwidth of H, Hz, from the roots of its crossing polynomial; nan if the loop is unstable."""
         return metrics.bandwidth(self.H) / TWO_PI if self.stable else math.nan
+
+    def checked_bandwidth_hz(self) -> tuple[float, str]:
+        """``(bandwidth_hz(), "roots")``: found from every real root of the crossing polynomial, no grid."""
+        return self.bandwidth_hz(), "roots"
 
     def peak_db(self) -> float:
         """Resonance peak of H over every frequency, dB; nan if the loop is unstable."""

@@ -57,6 +57,7 @@ from .loops import FrequencyResponse, Response, as_frequencies_hz
 from .margins import Margins, margins_from_loop
 from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
+from .bandwidth import proved_bandwidth_hz
 from .fractions import loop_fractions
 from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
 
@@ -151,6 +152,7 @@ class SampledLoop:
     """
 
     model: ClassVar[str] = "implementation"
+    figures_found_by: ClassVar[str] = "sampled"
 
     def __init__(self, controller: Controller | str, problem: Problem, gains: Gains, impl: Implementation | None = None) -> None:
         ctrl = get_controller(controller) if isinstance(controller, str) else controller
@@ -280,6 +282,13 @@ class SampledLoop:
     def bandwidth_hz(self) -> float:
         """-3 dB bandwidth of H below Nyquist, Hz (grid, then zoomed grids); nan if the loop is unstable."""
         return bandwidth_numeric(self.H, self.valid_below_hz) / TWO_PI if self.stable else math.nan
+
+    def checked_bandwidth_hz(self) -> tuple[float, str]:
+        """``(bandwidth, "proved")`` with no crossing below it proved (:mod:`.bandwidth`), else ``(float figure, "sampled")``."""
+        if not self.stable:
+            return math.nan, "sampled"
+        bw, ok = proved_bandwidth_hz(self)
+        return bw, "proved" if ok else "sampled"
 
     def peak_db(self) -> float:
         """Resonance peak of H below Nyquist, dB; nan if the loop is unstable."""

@@ -84,6 +84,8 @@ class LoopSummary:
     first_nonpassive_hz: float | None = None
     margins: dict[str, float] = field(default_factory=dict)
     response: dict[str, Any] | None = None
+    bandwidth_check: str = "roots"
+    resonance_peak_check: str = "roots"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: non-finite floats become ``None``."""
@@ -93,7 +95,7 @@ class LoopSummary:
         return json_safe(d)
 
 
-def summarize(loop: Loop, problem: Problem, *, response: int | None = None) -> LoopSummary:
+def summarize(loop: Loop, problem: Problem, *, response: int | None = None, prove_bandwidth: bool = False) -> LoopSummary:
     """All metrics of a loop, with its passivity verdict (exact, or proved on the band).
 
     Parameters
@@ -105,9 +107,18 @@ def summarize(loop: Loop, problem: Problem, *, response: int | None = None) -> L
         Its sensors' noise and the analysis bands.
     response : int, optional
         Also tabulate H and Z at this many log-spaced frequencies (:meth:`Loop.log_grid_hz`).
+    prove_bandwidth : bool
+        Prove the sampled loop's bandwidth (:meth:`Loop.checked_bandwidth_hz`, about 0.1-0.2 s a loop): the
+        tuner's results do; the analysis of nine loops gives the float figure and says it is sampled.
+
+    The summary says how its bandwidth and peak were found (``bandwidth_check``, ``resonance_peak_check``):
+    ``"roots"`` (the ideal loop's, from every real root of a polynomial, no grid), ``"proved"`` (no
+    crossing below the figure, proved in ball arithmetic), or ``"sampled"`` (a dense grid and zoomed grids,
+    which can step over a dip narrower than their spacing).
     """
     stable = loop.stable
     pas = loop.passivity()
+    bw, bw_check = loop.checked_bandwidth_hz() if prove_bandwidth else (loop.bandwidth_hz(), loop.figures_found_by)
     sigmas = {s: problem.sensors.sigma(s) for s in loop.T}
     asd_peak = {}
     for s, t in loop.T.items():
@@ -117,7 +128,7 @@ def summarize(loop: Loop, problem: Problem, *, response: int | None = None) -> L
         name=loop.controller.name,
         gains=loop.gains.as_dict(),
         dc_gain=loop.H.dc_gain,
-        bandwidth_hz=loop.bandwidth_hz(),
+        bandwidth_hz=bw,
         resonance_peak_db=loop.peak_db(),
         stable=stable,
         poles=[[float(p.real), float(p.imag)] for p in sorted(loop.poles(), key=lambda p: (p.real, p.imag))],
@@ -134,6 +145,8 @@ def summarize(loop: Loop, problem: Problem, *, response: int | None = None) -> L
         first_nonpassive_hz=pas.first_nonpassive_hz,
         margins=loop.margins().to_dict(),
         response=None if response is None else loop.response(loop.log_grid_hz(response)).to_dict(("H", "Z")),
+        bandwidth_check=bw_check,
+        resonance_peak_check=loop.figures_found_by,
     )
 
 

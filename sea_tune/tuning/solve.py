@@ -263,7 +263,7 @@ def _achieved(c: Constraint, rep: LoopSummary | None, slack: float) -> str:
 
 def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> TuneResult:
     prob, ctrl = r.problem, r.controller
-    ref_rep = summarize(closed_loop(ctrl, prob, r.reference_gains), prob)
+    ref_rep = summarize(closed_loop(ctrl, prob, r.reference_gains), prob, prove_bandwidth=True)
     ref_note = "" if ref_rep.passive else f" Note: the reference ({r.reference_source}) is NOT passive: {ref_rep.passivity}."
     spec_d = r.spec.to_dict()
     words = {c.name: c.words for c in r.constraints}

@@ -95,7 +95,7 @@ class ExactVerification(Verification):
 
     def certify(self, r: Resolved, gains: Gains) -> tuple[Any, Any]:
         loop = build_closed_loop(r.controller, r.problem, gains)
-        return loop.passivity(), summarize(loop, r.problem)  # the exact certificate, which the summary reuses
+        return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)  # the exact certificate, which the summary reuses
 
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         return "every constraint verified exactly", ("passive (exact certificate)" if cert.passive else "not passive (passivity not required)")

@@ -228,7 +228,7 @@ class SampledVerification(Verification):
 
     def certify(self, r: Resolved, gains: Gains) -> tuple[Any, Any]:
         loop = closed_loop(r.controller, r.problem, gains)
-        return loop.passivity(), summarize(loop, r.problem)
+        return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)
 
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         impl = r.problem.implementation
