@@ -48,6 +48,28 @@ def json_safe(x: Any) -> Any:
     return x
 
 
+
+#: characters a comment line of a written file may carry as they are: no comment terminator (``*/``), no
+#: backslash (a line continuation), no ``?`` (a trigraph's start), no ``#`` or quote, no newline or NUL
+COMMENT_SAFE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789 _.,:;=+()[]-")
+#: longest text a comment carries from input, characters (the rest is cut and marked)
+COMMENT_MAX = 160
+
+
+def comment_text(text: Any, limit: int = COMMENT_MAX) -> str:
+    """``text`` made safe for one comment line of a C header or a CSV log.
+
+    Characters of :data:`COMMENT_SAFE` pass; every other one becomes ``~XX``
+    per UTF-8 byte (``~`` itself included), so nothing from input can end the
+    comment, start a line or a preprocessor directive, or continue a line.
+    Input beyond ``limit`` characters is cut, marked ``~..``.
+    """
+    s = str(text)
+    cut = len(s) > limit
+    out = "".join(c if c in COMMENT_SAFE else "".join(f"~{b:02X}" for b in c.encode("utf-8", "replace"))
+                  for c in s[:limit])
+    return out + ("~.." if cut else "")
+
 #: what a path is, for the messages, when it is not a regular file
 _KINDS = {
     stat.S_IFDIR: "a folder",

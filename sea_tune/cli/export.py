@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 NAME = "export"
@@ -18,34 +17,52 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
                    help="gains as a JSON object {name: value} or a sea-tune solve --out result (default: analytic tuning)")
     a.add_argument("--format", choices=("json", "c"), required=True, help="json document or C header")
     a.add_argument("--cmsis", action="store_true", help="CMSIS-DSP DF1 biquads (a1, a2 negated), single precision")
+    a.add_argument("--prefix", metavar="NAME",
+                   help="C identifier starting every name in the header (default: the --out file's stem, else sea)")
+    a.add_argument("--force", action="store_true",
+                   help="export even when the rounded coefficients lose the certificate, MRAC's adaptation diverges "
+                        "or the gains are not certified (the header and stderr then carry a warning)")
     a.add_argument("--out", metavar="FILE", help="write to FILE (atomically) instead of printing")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Export; exit code 0."""
+    """Export; exit code 0, 1 when refused (nothing written) or forced past a refusal."""
     from .._io import check_writable, write_atomic
     from ..bench.plant import BenchSettings
-    from ..bench.program import build_program
-    from ..design.rules import analytic_gains
     from ..errors import ParameterError
-    from ..export.firmware import to_c, to_json
+    from ..export.api import export_controller
+    from ..export.firmware import check_prefix, prefix_for
     from ..model.controllers import get_controller
-    from ._problem import load, read_gains
+    from ..model.gains_file import read_gains_file
+    from ._problem import load
 
-    if args.out:
+    if args.out is not None:
         check_writable(args.out, "--out")
+    prefix = check_prefix(args.prefix) if args.prefix is not None else prefix_for(args.out)
     prob, _ = load(args.problem)
     if prob.implementation is None:
         raise ParameterError("export needs the problem's [implementation] table (sample_hz, delay, filters, leak)")
     ctrl = get_controller(args.controller)
-    gains = read_gains(args.gains, ctrl) if args.gains else analytic_gains(ctrl, prob)
-    s = BenchSettings.from_problem(prob)
-    prog = build_program(ctrl, prob.plant, gains, prob.implementation, adapt=s.adapt, adapt_b=s.adapt_b)
-    meta = {"problem": prob.name, "gains": gains.as_dict()}
-    text = to_json(prog, cmsis=args.cmsis, meta=meta) if args.format == "json" else to_c(
-        prog, cmsis=args.cmsis, meta={"problem": prob.name, "gains": json.dumps(gains.as_dict())})
-    if args.out:
-        write_atomic(args.out, text)
+    status = None
+    if args.gains:
+        gf = read_gains_file(args.gains, ctrl, prob.implementation)
+        gains, status = gf.gains, gf.solve_status
     else:
-        sys.stdout.write(text if text.endswith("\n") else text + "\n")
-    return 0
+        from ..design.rules import analytic_gains
+
+        gains = analytic_gains(ctrl, prob)
+    s = BenchSettings.from_problem(prob)
+    ex = export_controller(ctrl, prob, gains, fmt=args.format, cmsis=args.cmsis, prefix=prefix, filename=args.out,
+                           solve_status=status, force=args.force, adapt=s.adapt, adapt_b=s.adapt_b)
+    if ex.refusals and not args.force:
+        for r in ex.refusals:
+            print(f"sea-tune export: refused: {r}", file=sys.stderr)
+        print("sea-tune export: nothing was written; --force exports it anyway, with a warning", file=sys.stderr)
+        return 1
+    for r in ex.refusals:
+        print(f"sea-tune export: WARNING: exported with --force although {r}", file=sys.stderr)
+    if args.out is not None:
+        write_atomic(args.out, ex.text, "--out")
+    else:
+        sys.stdout.write(ex.text if ex.text.endswith("\n") else ex.text + "\n")
+    return 1 if ex.refusals else 0

@@ -32,12 +32,20 @@ on the drive, the step function adds none).
 from __future__ import annotations
 
 import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-from .._io import json_safe
+from .._io import comment_text, json_safe
 from ..bench.program import INPUTS, ControllerProgram, PathProgram
+from ..errors import ParameterError
 
-__all__ = ["FORMATS", "to_c", "to_json"]
+__all__ = ["ARGUMENTS", "FORMATS", "HeaderInfo", "check_prefix", "prefix_for", "to_c", "to_json"]
+
+#: the program's path names (they become parts of C identifiers, so nothing else may)
+PATH_NAMES = frozenset({"d", "t", "q", "a", "ref", "ref_rate", "deriv"})
 
 FORMATS = ("json", "c")
 
@@ -61,16 +69,77 @@ def _lit(x: float, single: bool) -> str:
     return r if ("e" in r or "." in r or "inf" in r or "nan" in r) else f"{r}.0"
 
 
-def to_c(prog: ControllerProgram, *, cmsis: bool = False, prefix: str = "sea", meta: dict[str, Any] | None = None) -> str:
-    """A self-contained C header: coefficients, state, ``<prefix>_init`` and ``<prefix>_step``.
+#: C keywords (C89 to C11): never a prefix, so never half of an identifier the header defines
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "_Bool _Complex _Imaginary _Alignas _Alignof _Atomic _Generic _Noreturn _Static_assert _Thread_local".split())
+_PREFIX = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
+#: the sensor arguments of the step function: name, meaning and unit (the inputs, in order)
+ARGUMENTS = (("tau_d", "desired torque", "N m"), ("tau_k", "measured spring (interaction) torque", "N m"),
+             ("q_dot", "measured motor velocity", "rad/s"), ("theta_ddot", "measured output acceleration", "rad/s^2"))
+
+
+def check_prefix(prefix: str) -> str:
+    """``prefix`` if it is a C identifier the header can build its names from, else :class:`ParameterError`."""
+    if not isinstance(prefix, str) or not _PREFIX.fullmatch(prefix) or "__" in prefix or prefix in C_KEYWORDS:
+        raise ParameterError(
+            f"--prefix {comment_text(prefix, 40)!r} is not a usable C identifier: give 1 to 31 letters, digits and "
+            "single underscores, starting with a letter, not a C keyword (e.g. --prefix pd_dob)")
+    return prefix
+
+
+def prefix_for(path: str | None) -> str:
+    """The default prefix: the output file's stem as a C identifier (``pd-dob.h`` -> ``pd_dob``); ``sea`` without one."""
+    if not path:
+        return "sea"
+    stem = re.sub(r"[^A-Za-z0-9]+", "_", Path(path).name.split(".")[0]).strip("_")[:31].strip("_")
+    if not stem or not stem[0].isalpha():
+        stem = ("sea_" + stem)[:31].strip("_") if stem else "sea"
+    return stem if stem not in C_KEYWORDS else f"sea_{stem}"
+
+
+def to_c(prog: ControllerProgram, *, cmsis: bool = False, prefix: str = "sea", meta: dict[str, Any] | None = None,
+         info: HeaderInfo | None = None) -> str:
+    """A self-contained C99 header: coefficients, state, ``<prefix>_init``, ``_reset``, ``_set_output_limit``, ``_step``.
 
     ``<prefix>_step(state, tau_d, tau_k, q_dot, theta_ddot)`` returns the motor
     torque command for this sample (N m), from the desired torque and the
     measured torque, motor velocity and output acceleration (SI units).
+    Every name the header defines starts with ``prefix`` (its upper-case
+    form for macros), so two headers go in one translation unit. Nothing
+    from input text reaches the header except through :func:`comment_text`
+    in comments; numbers are written as C literals of finite floats.
     """
-    h = _Header(prog, cmsis, prefix)
-    lines = _preamble(h, meta) + _coefficients(h) + _state(h) + _init(h) + _cascades(h) + _step(h)
-    return "\n".join(lines + [f"#endif /* {h.P}_CONTROLLER_H */", ""])
+    h = _Header(prog, cmsis, check_prefix(prefix))
+    lines = (_preamble(h, meta, info or HeaderInfo()) + _coefficients(h) + _state(h) + _init(h) + _cascades(h)
+             + _step(h))
+    return "\n".join(lines + [f"#endif /* {h.P}_H */", ""])
+
+
+@dataclass(frozen=True)
+class HeaderInfo:
+    """What the header's comment states besides the program (every text goes through :func:`comment_text`).
+
+    Attributes
+    ----------
+    filename : str or None
+        The file written (its name is the first comment's first word).
+    version : str
+        The sea_tune version.
+    gains : dict
+        The gains the program was built from.
+    certificate : dict or None
+        :meth:`~sea_tune.export.certify.FlashedCertificate.to_dict` of the exported coefficients.
+    warnings : tuple of str
+        Printed loudly at the top (e.g. an export forced past a refusal).
+    """
+
+    filename: str | None = None
+    version: str = ""
+    gains: dict[str, float] = field(default_factory=dict)
+    certificate: dict[str, Any] | None = None
+    warnings: tuple[str, ...] = ()
 
 
 class _Header:
@@ -81,22 +150,76 @@ class _Header:
         self.real = "float" if cmsis else "double"
         self.law = prog.law_paths
         self.paths = list(self.law) + [p for p in prog.paths if p not in self.law]
+        for p in self.paths:  # names become C identifiers: only the program's own
+            if p.name not in PATH_NAMES or not all(math.isfinite(c) for s in p.sections for c in s) \
+                    or not math.isfinite(p.gain):
+                raise ParameterError(f"internal: path {comment_text(p.name, 20)!r} is not a finite program path")
         # MRAC's adaptation signals run in double DF2T even in the CMSIS variant: the adaptation integrates
         # them for the whole run, where float32 coefficient rounding would drift c_hat
         self.df1 = {i: cmsis and p in self.law for i, p in enumerate(self.paths)}
         self.kind = {i: ("float" if self.df1[i] else "double") for i in self.df1}
         self.per = {i: (4 if self.df1[i] else 2) for i in self.df1}
+        self.used = sorted({p.input for p in self.paths})
 
     def states(self, i: int) -> int:
         """Length of path ``i``'s state array."""
         return max(self.per[i] * len(self.paths[i].sections), 1)
 
+    def integrators(self) -> list[tuple[int, int]]:
+        """(path, state index) of every state of the law's leaky-integrator sections (pole at the leak)."""
+        a = self.prog.integrator_leak
+        out = []
+        for i, p in enumerate(self.paths):
+            if p not in self.law:
+                continue
+            for m, (_, _, b2, a1, a2) in enumerate(p.sections):
+                if b2 == 0.0 and a2 == 0.0 and abs(-a1 - a) <= 1e-12:
+                    out += [(i, self.per[i] * m + j) for j in range(self.per[i])]
+        return out
 
-def _preamble(h: _Header, meta: dict[str, Any] | None) -> list[str]:
+
+def _describe(h: _Header, info: HeaderInfo) -> list[str]:
+    """The comment's lines after the first: standard, rate, arguments, gains, certificate."""
+    prog, P, pre = h.prog, h.P, h.prefix
+    out = [" * Needs C99 (static inline, declarations in for loops); no library"
+           + (" (CMSIS-DSP with SEA_USE_CMSIS_DSP defined)." if h.cmsis else "."),
+           f" * Call {pre}_step once per sample at {P}_SAMPLE_HZ = {_lit(prog.sample_hz, False)} Hz; the design",
+           f" * assumed {P}_DELAY_SAMPLES = {prog.delay_samples} sample(s) from sampling to the torque reaching the motor.",
+           f" * {h.real} {pre}_step({pre}_state *st, tau_d, tau_k, q_dot, theta_ddot) returns the motor torque",
+           " * command for this sample, N m (clamped to the output limit when one is set). Arguments:"]
+    for j, (name, what, unit) in enumerate(ARGUMENTS):
+        out.append(f" *   {name}: {what}, {unit}" + ("" if j in h.used else f"; not used by {comment_text(prog.controller, 40)} (pass 0)"))
+    out += [f" * {pre}_init: zero state, no output limit. {pre}_reset: zero state, keeps the limit.",
+            f" * {pre}_set_output_limit(st, limit): |u| <= limit (N m) when limit > 0 (off by default);",
+            " *   while the command is clamped, the leaky integrators keep their state (anti-windup).",
+            " *",
+            f" * sea_tune {comment_text(info.version, 40)}; gains:"]
+    out += [f" *   {comment_text(k, 40)} = {_lit(float(v), False)}" for k, v in info.gains.items()]
+    out += _certificate_lines(info.certificate)
+    return out
+
+
+def _certificate_lines(cert: dict[str, Any] | None) -> list[str]:
+    if cert is None:
+        return [" * certificate: not re-checked for these coefficients"]
+    band = cert["band_hz"]
+    return [f" * certificate of these coefficients ({comment_text(cert['precision'], 10)}, rounded as written here):",
+            f" *   stable (exact Schur) = {bool(cert['stable'])}, spectral radius = {cert['spectral_radius']:.17g}",
+            f" *   passive on {band[0]:g} to {band[1]:g} Hz (proved) = {bool(cert['passive'])}, "
+            f"min Re Z = {cert['min_re_z']:.6g} N m s/rad at {cert['min_re_z_hz']:.6g} Hz"]
+
+
+def _preamble(h: _Header, meta: dict[str, Any] | None, info: HeaderInfo) -> list[str]:
     """The header comment, the include guard, CMSIS's include and the rate and delay macros."""
     prog, P = h.prog, h.P
-    lines = [
-        f"/* {h.prefix}_controller.h: {prog.controller} as exported by sea_tune (sea-tune export).",
+    name = comment_text(info.filename or f"{h.prefix}.h", 80)
+    lines = [f"/* {name}: {comment_text(prog.controller, 40)} torque controller, exported by sea_tune (sea-tune export).",
+             " *"]
+    for w in info.warnings:
+        lines.append(f" * WARNING: {comment_text(w, 400)}")
+    if info.warnings:
+        lines.append(" *")
+    lines += _describe(h, info) + [
         " *",
         " * u = sum over the paths of gain * S(x), each S a cascade of biquads",
         " * (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2);",
@@ -104,8 +227,8 @@ def _preamble(h: _Header, meta: dict[str, Any] | None) -> list[str]:
          if h.cmsis else " * rows are {b0, b1, b2, a1, a2}, direct form II transposed, two states per section, double."),
     ]
     for k, v in (meta or {}).items():
-        lines.append(f" * {k}: {v}")
-    lines += [" */", f"#ifndef {P}_CONTROLLER_H", f"#define {P}_CONTROLLER_H", ""]
+        lines.append(f" * {comment_text(k, 40)}: {comment_text(v)}")
+    lines += [" */", f"#ifndef {P}_H", f"#define {P}_H", ""]
     if h.cmsis:
         lines += ["#ifdef SEA_USE_CMSIS_DSP", '#include "arm_math.h"', "#endif", ""]
     return lines + [
@@ -137,13 +260,14 @@ def _state(h: _Header) -> list[str]:
             lines += ["#ifdef SEA_USE_CMSIS_DSP", f"    arm_biquad_casd_df1_inst_f32 i{i};", "#endif"]
     # MRAC's adaptive terms stay in double: their per-sample increments are below float32's resolution,
     # so a float c_hat would not adapt as designed
-    return lines + ["    double c_hat, b_hat;", f"}} {h.prefix}_state;", ""]
+    return lines + ["    double c_hat, b_hat;", f"    {h.real} limit;  /* output limit, N m; 0 is none */",
+                    f"}} {h.prefix}_state;", ""]
 
 
 def _init(h: _Header) -> list[str]:
-    """``<prefix>_init``: states zeroed, CMSIS instances set up, the adaptive terms at their start values."""
-    ad = h.prog.adaptation
-    lines = [f"static inline void {h.prefix}_init({h.prefix}_state *st)", "{"]
+    """``_reset`` (states zeroed, CMSIS set up, adaptive terms at their start), ``_init`` and ``_set_output_limit``."""
+    ad, pre = h.prog.adaptation, h.prefix
+    lines = [f"static inline void {pre}_reset({pre}_state *st)", "{"]
     for i, p in enumerate(h.paths):
         lines.append(f"    for (int j = 0; j < {h.states(i)}; ++j) st->p{i}[j] = 0;")
         if h.df1[i] and p.sections:
@@ -152,7 +276,12 @@ def _init(h: _Header) -> list[str]:
                       "#endif"]
     lines.append(f"    st->c_hat = {_lit(ad.c0 if ad else 0.0, False)};")
     lines.append(f"    st->b_hat = {_lit(ad.b0 if ad else 0.0, False)};")
-    return lines + ["}", ""]
+    return lines + ["}", "",
+                    f"static inline void {pre}_init({pre}_state *st)", "{", "    st->limit = 0;",
+                    f"    {pre}_reset(st);", "}", "",
+                    f"/* |u| <= limit (N m) when limit > 0; 0 or less turns the limit off */",
+                    f"static inline void {pre}_set_output_limit({pre}_state *st, {h.real} limit)", "{",
+                    "    st->limit = limit > 0 ? limit : 0;", "}", ""]
 
 
 def _cascades(h: _Header) -> list[str]:
@@ -197,9 +326,19 @@ def _step(h: _Header) -> list[str]:
              f"    {real} u = 0;"]
     if h.cmsis:
         lines.append("    float v;")
+    integ = h.integrators()
+    for n, (i, j) in enumerate(integ):  # anti-windup: the integrators' states before this sample
+        lines.append(f"    const {h.kind[i]} w{n} = st->p{i}[{j}];")
     for i, p in enumerate(h.paths):
         lines += _path_step(h, i, p) if h.df1[i] else _path_step_double(h, i, p)
-    return lines + _adaptation_step(h) + ["    return u;", "}", ""]
+    return lines + _adaptation_step(h) + _saturation(h, integ) + ["    return u;", "}", ""]
+
+
+def _saturation(h: _Header, integ: list[tuple[int, int]]) -> list[str]:
+    """The optional output limit; while clamped the leaky integrators keep their state (conditional integration)."""
+    lines = ["    if (st->limit > 0 && (u > st->limit || u < -st->limit)) {"]
+    lines += [f"        st->p{i}[{j}] = w{n};" for n, (i, j) in enumerate(integ)]
+    return lines + ["        u = u > 0 ? st->limit : -st->limit;", "    }"]
 
 
 def _path_step_double(h: _Header, i: int, p: PathProgram) -> list[str]:
