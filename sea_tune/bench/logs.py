@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
 
-from .._io import check_writable, read_user_text
+from .._io import check_writable, comment_text, read_user_text
 from ..errors import SeaTuneError
 
 __all__ = ["COLUMNS", "FORMAT", "BenchLog", "LogFormatError", "read_csv", "required_columns"]
@@ -154,8 +154,8 @@ class BenchLog:
         names = [c for c in COLUMNS if c in self.columns] + sorted(set(self.columns) - set(COLUMNS))
         buf = io.StringIO()
         buf.write(f"# format: {FORMAT}\n")
-        for k, v in self.meta.items():
-            buf.write(f"# {k}: {v}\n")
+        for k, v in self.meta.items():  # escaped: a problem name must not end the line and fake a header
+            buf.write(f"# {comment_text(k, 40)}: {comment_text(v)}\n")
         buf.write(",".join(names) + "\n")
         data = np.column_stack([np.asarray(self.columns[c], float) for c in names])
         np.savetxt(buf, data, fmt="%.17g", delimiter=",")

@@ -205,7 +205,7 @@ def frac_sections(f: Frac, ops: SampledOps, *, check: bool = True) -> tuple[floa
         :data:`SECTION_TOLERANCE` relative on a grid up to Nyquist (an
         ill-conditioned path).
     """
-    from scipy.signal import zpk2sos
+    from ..model.sos import zpk2sos  # scipy's, step for step, without importing scipy.signal (1 s)
 
     num = list(f.num)
     while len(num) > 1 and num[-1] == 0:
@@ -222,7 +222,7 @@ def frac_sections(f: Frac, ops: SampledOps, *, check: bool = True) -> tuple[floa
     gain = float(num[-1] / lead_den)
     if not poles and zeros.size == 0:
         return gain, ()
-    sos = zpk2sos(zeros, np.asarray(poles), 1.0, pairing="nearest")
+    sos = zpk2sos(zeros, np.asarray(poles), 1.0)
     sections = tuple(sec for s in sos for sec in _split_real((float(s[0]), float(s[1]), float(s[2]),
                                                                 float(s[4]), float(s[5]))))
     if check:

@@ -26,7 +26,7 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Export; exit code 0, 1 when refused (nothing written) or forced past a refusal."""
+    """Export; exit code 0, or 1 when refused (nothing written; ``--force`` writes it with warnings, exit 0)."""
     from .._io import check_writable, write_atomic
     from ..bench.plant import BenchSettings
     from ..errors import ParameterError
@@ -65,4 +65,4 @@ def run(args: argparse.Namespace) -> int:
         write_atomic(args.out, ex.text, "--out")
     else:
         sys.stdout.write(ex.text if ex.text.endswith("\n") else ex.text + "\n")
-    return 1 if ex.refusals else 0
+    return 0

@@ -43,7 +43,7 @@ def omega_d_pd(omega_bw: float, zeta_d: float, plant: Plant) -> float:
     The bandwidth of this loop increases monotonically with w, so the root is
     bracketed between ``delta = 0`` and a large multiple of ``omega_bw``.
     """
-    from scipy.optimize import brentq  # loaded when first needed: it costs 0.4 s of start-up
+    from ..analysis.search import brentq  # scipy's algorithm step for step, without scipy.optimize's 0.4 s import
 
     sigma_n = plant.zeta_n * plant.omega_n
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.sampled import SampledLoop
-from ..exact.poly import Poly, padd, pmul, pscale, taylor_shift, trim
+from ..exact.poly import Poly, padd, pdivmod, pmul, pscale, taylor_shift, trim
 from ..exact.rational import Q
 from ..model.controllers import Controller
 from ..model.gains import Gains
@@ -167,24 +167,56 @@ def certify_program(prog: ControllerProgram, controller: Controller, problem: Pr
     """Prove stability and passivity of the loop the header's rounded coefficients make (see the module docstring)."""
     loop = FlashedLoop(controller, problem, gains, flashed_law(prog, single=single))
     pas = loop.passivity()
-    rho = _spectral_radius(loop.characteristic())
+    rho = _spectral_radius(loop.characteristic(), _section_dens(prog, single))
     return FlashedCertificate("float32" if single else "double", bool(pas.stable), bool(pas.passive), bool(pas.decided),
                               (float(pas.band_hz[0]), float(pas.band_hz[1])), float(pas.min_re_z),
                               float(pas.min_re_z_hz), rho, pas.reason)
 
 
-def _spectral_radius(char: Poly) -> float:
-    """Largest root magnitude of the exact polynomial (ascending), by mpmath at 100 digits (a k-fold cluster's roots come to about 10^(-100/k)).
+def _section_dens(prog: ControllerProgram, single: bool) -> list[Poly]:
+    """Every distinct section denominator of the flashed law, exact, ascending in z."""
+    out: list[Poly] = []
+    paths = [(p, single) for p in prog.law_paths] + ([(prog.path("deriv"), False)] if prog.adaptation else [])
+    for p, sg in paths:
+        for _, _, _, a1, a2 in p.sections:
+            r1, r2 = _round(a1, sg), _round(a2, sg)
+            d = [r1, Q(1)] if r2 == 0 else [r2, r1, Q(1)]
+            if d not in out:
+                out.append(d)
+    return out
 
-    Floating-point roots are useless here: the flashed law's denominator
-    repeats the leaky integrator's factor (once per path), and a float root
-    finder splits such a cluster near z = 1 by sqrt(eps), past 1.
-    """
+
+def _root_radius(p: Poly, dps: int = 40) -> float:
+    """Largest root magnitude of an exact polynomial with simple roots (mpmath)."""
     import mpmath
 
-    if len(char) < 2:
+    p = trim(list(p))
+    if len(p) < 2:
         return 0.0
-    with mpmath.workdps(100):
-        r = mpmath.polyroots([mpmath.mpf(int(c.numerator)) / int(c.denominator) for c in reversed(char)],
-                             maxsteps=400, extraprec=400)
+    with mpmath.workdps(dps):
+        r = mpmath.polyroots([mpmath.mpf(int(c.numerator)) / int(c.denominator) for c in reversed(p)],
+                             maxsteps=200, extraprec=2 * dps)
         return float(max(abs(x) for x in r))
+
+
+def _spectral_radius(char: Poly, factors: list[Poly]) -> float:
+    """Largest closed-loop pole magnitude of the exact characteristic polynomial (ascending).
+
+    The flashed law's denominator repeats factors (the leaky integrator's
+    ``z - a`` once per path and section), which no root finder separates
+    well; each section's denominator is divided out exactly as often as it
+    divides, its own roots are taken from it alone, and the rest, the loop's
+    simple roots, by mpmath.
+    """
+    rem = trim(list(char))
+    rad = 0.0
+    for f in factors:
+        hit = False
+        while len(rem) >= len(f):
+            q, r = pdivmod(rem, f)
+            if any(c != 0 for c in r):
+                break
+            rem, hit = trim(q), True
+        if hit:
+            rad = max(rad, _root_radius(f))
+    return max(rad, _root_radius(rem))
