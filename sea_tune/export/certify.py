@@ -24,6 +24,7 @@ change of the law.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -193,7 +194,8 @@ def _root_radius(p: Poly, dps: int = 40) -> float:
     p = trim(list(p))
     if len(p) < 2:
         return 0.0
-    with mpmath.workdps(dps):
+    with mpmath.workdps(dps), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # mpmath 1.4 prefers asc=True, which 1.3 lacks
         r = mpmath.polyroots([mpmath.mpf(int(c.numerator)) / int(c.denominator) for c in reversed(p)],
                              maxsteps=200, extraprec=2 * dps)
         return float(max(abs(x) for x in r))
