@@ -593,3 +593,9 @@ def test_a_decided_passivity_proof_is_kept_and_answers_the_same():
     other = loop.certify_re_z(0.0, 40.0)
     assert other is not first
     assert loop.certify_re_z(0.0, 50.0, margin=10.0) is not first
+    # the key is the law that runs, not the controller's name and gains: a loop with another law is another question
+    from dataclasses import replace as _replace
+
+    other_law = sampled.SampledLoop("pd-dob", prob, gains)
+    other_law._exact_law = _replace(other_law._exact_law, den=[c * 1 for c in other_law._exact_law.den[:-1]] + [other_law._exact_law.den[-1] * 2])
+    assert other_law.certify_re_z(0.0, 50.0) is not first

@@ -341,11 +341,13 @@ class SampledLoop:
     def certify_re_z(self, lo_hz: float, hi_hz: float, margin: float = 0.0, budget: int = 4000) -> IntervalVerdict:
         """The rigorous part of :meth:`passivity`: ``Re Z >= margin`` on ``[lo_hz, hi_hz]``, in ``theta = w T``.
 
-        A decided verdict depends only on the loop and the band, not on the budget, so it is kept
-        (:data:`PROOFS`): the analysis proves an add-on's loop at its alpha once, where the alpha search
-        and the summary each asked for it.
+        A decided verdict depends only on the loop (its plant and exact law) and the band, not on the
+        budget, so it is kept (:data:`PROOFS`): the analysis proves an add-on's loop at its alpha once,
+        where the alpha search and the summary each asked for it.
         """
-        key = (self.controller.name, self.plant, self.gains, self.impl, float(lo_hz), float(hi_hz), float(margin))
+        law = self._exact_law  # the key is the loop itself: the plant and the exact law that runs, not its name
+        key = (self.plant, law.period_s, law.delay_samples, tuple(law.den), tuple(sorted((k, tuple(v)) for k, v in law.nums.items())),
+               float(lo_hz), float(hi_hz), float(margin))
         got = PROOFS.get(key)
         if got is None:
             got = self._certify_re_z(lo_hz, hi_hz, margin, budget)
