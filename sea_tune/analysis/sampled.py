@@ -43,7 +43,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import ParameterError
-from ..exact.discrete import schur_stable
+from ..exact.discrete import schur_stable, spectral_radius
 from ..exact.interval import IntervalVerdict, VerdictCache, arb_of, certify_nonnegative
 from ..exact.poly import Poly, taylor_shift, trim
 from ..exact.rational import Q
@@ -249,6 +249,10 @@ class SampledLoop:
     def stable(self) -> bool:
         """Exact Schur stability of the discrete loop (controller modes included)."""
         return schur_stable(self.characteristic())
+
+    def spectral_radius(self, delay_samples: int | None = None) -> float:
+        """Largest closed-loop pole magnitude ``|z|`` (below 1: stable; ``1 - radius`` is the stability margin)."""
+        return spectral_radius(self.characteristic(delay_samples))
 
     def stable_with_delay(self, delay_samples: int) -> bool:
         """Exact stability with another whole number of samples of delay."""

@@ -13,7 +13,7 @@ from typing import Any
 
 from .poly import Poly, padd, pmul, pscale, trim
 from .rational import to_exact
-from .sign import is_hurwitz
+from .sign import is_hurwitz, squarefree_part
 
 __all__ = ["binomial_substitute", "cayley", "cayley_delta", "delta_power", "schur_stable"]
 
@@ -76,3 +76,25 @@ def schur_stable(p: Sequence[Any]) -> bool:
     if sum(c * (-1) ** i for i, c in enumerate(q)) == 0:  # a root at z = -1: the Cayley map loses a degree
         return False
     return is_hurwitz(cayley(q))
+
+
+def spectral_radius(p: Sequence[Any], dps: int = 40) -> float:
+    """Largest root magnitude of an exact polynomial (ascending in z): a discrete loop's spectral radius.
+
+    Repeated roots (a product law repeats its leaky integrator's ``z - a``) are what root finders separate
+    worst, so the square-free part is taken first, exactly, and its simple roots by mpmath at ``dps`` digits.
+    """
+    import warnings
+
+    import mpmath
+
+
+
+    q = squarefree_part(trim(list(p)))
+    if len(q) < 2:
+        return 0.0
+    with mpmath.workdps(dps), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # mpmath 1.4 prefers asc=True, which 1.3 lacks
+        roots = mpmath.polyroots([mpmath.mpf(int(c.numerator)) / int(c.denominator) for c in reversed(q)],
+                                 maxsteps=200, extraprec=2 * dps)
+        return float(max(abs(x) for x in roots))

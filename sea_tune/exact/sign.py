@@ -89,6 +89,14 @@ def odd_multiplicity_part(p: QPoly) -> QPoly:
     return out
 
 
+def squarefree_part(p: QPoly) -> QPoly:
+    """``p / gcd(p, p')``: every root of ``p`` once (exact)."""
+    dp = trimmed_deriv(p)
+    if is_zero_poly(dp):
+        return trim(list(p))
+    return trim(pdivmod(p, pgcd(p, dp))[0])
+
+
 def exact_polynomial(c: Sequence[float | Any], what: str) -> QPoly:
     """Exact, trimmed coefficients of a non-empty polynomial; ParameterError naming ``what`` otherwise."""
     p = to_exact(c, what)

@@ -57,5 +57,9 @@ class Verification(ABC):
         """``(certificate, report)``: the passivity verdict of the tuned loop and its analysis report."""
 
     @abstractmethod
+    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
+        """Every scenario's stability margin and passivity figures, for the result (what held, and how closely)."""
+
+    @abstractmethod
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         """``(verified, passive)``: how the constraints and passivity were decided, in words, for the result's message."""

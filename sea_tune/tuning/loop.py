@@ -107,6 +107,9 @@ def carried_cuts(r: Resolved, grids: Mapping[str, np.ndarray]) -> dict[str, list
     return {n: np.setdiff1d(g, plain[n]).tolist() for n, g in grids.items() if n in plain}
 
 
+#: first-round failures that the backend's elastic problem is asked to explain
+_DIAGNOSED = (Status.INFEASIBLE, Status.SOLVER_ERROR, Status.ITERATION_LIMIT)
+
 #: a trajectory whose grid optimum is not below the best certified objective by this much is not refined (dB)
 PRUNE_DB = 1e-9
 
@@ -149,7 +152,8 @@ def run(backend: Backend, r: Resolved, start: Mapping[str, float] | None = None,
     rounds.append(dict(first.info))
     if first.status != Status.OPTIMAL or not first.candidates:
         status = first.status if first.status != Status.OPTIMAL else Status.SOLVER_ERROR
-        why = session.diagnose() if diagnose and status == Status.INFEASIBLE else None
+        # a solver that fails from every start is explained too: the targets that conflict, or a feasible point
+        why = session.diagnose() if diagnose and status in _DIAGNOSED else None
         return LoopResult(status, None, None, first.message, info, solver_failed=True, diagnosis=why)
     words = {c.name: c.words for c in r.constraints}
     acc = _Best()

@@ -74,6 +74,8 @@ class TuneResult:
     implementation: dict[str, Any] | None = None
     #: ``{"impedance_db": ..., "noise_penalty": ...}``, the two parts of ``objective``
     objective_parts: dict[str, float] | None = None
+    #: every scenario's stability margin and passivity figures for ``gains`` (see :meth:`Verification.scenarios`)
+    scenarios: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", Status(self.status))
@@ -102,6 +104,7 @@ class TuneResult:
             spec=self.spec,
             model="ideal" if self.implementation is None else "implementation",
             implementation=self.implementation,
+            scenarios=self.scenarios,
         )
         return json_safe(base)
 
@@ -130,6 +133,7 @@ class TuneResult:
             spec=dict(d.get("spec", {})),
             implementation=d.get("implementation"),
             objective_parts=d.get("objective_parts"),
+            scenarios=list(d.get("scenarios", [])),
         )
 
     def to_json(self) -> str:

@@ -145,9 +145,19 @@ def _run_chain(r: Resolved, opts: RunOptions, nlp_cache: NLPCache | None) -> tup
     else:
         first = run(chain[0], r, opts=opts, cache=nlp_cache, diagnose=True)
     out, info = first, first.info
-    if first.status == Status.INFEASIBLE and first.solver_failed and first.diagnosis is not None:
-        status, message = _diagnosis_words(r, first.diagnosis)
-        out = replace(first, status=status, message=message)
+    d = first.diagnosis if first.solver_failed else None
+    if d is not None and d.found and d.feasible and first.status != Status.INFEASIBLE:
+        # feasible first: the elastic problem found a point meeting every target on the grid; optimise from it
+        point = _warm_start(r, values_from_log(r, np.array(d.log_values)))  # clipped into the bounds
+        again = run(chain[0], r, opts=replace(opts, start=point), cache=nlp_cache)
+        info = {**again.info, "feasible_first": f"after {first.status} from every start, restarted from a feasible point"}
+        out = replace(again, info=info)
+        if out.status != Status.OPTIMAL:
+            out = replace(out, message=out.message + " Minimising the total violation found a point that meets every"
+                          " target on the grid, and the solver failed from it too: the targets are not in conflict.")
+    elif d is not None and (first.status == Status.INFEASIBLE or (d.found and not d.feasible)):
+        status, message = _diagnosis_words(r, d)
+        out = replace(out, status=status, message=message)
     for backend in chain[1:]:  # polishers: improve a certified answer, keep the better one
         if out.values is None:
             break
@@ -219,17 +229,18 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
         key = "bandwidth" if c.kind in BANDWIDTH_KINDS else c.name
         groups[key] = max(groups.get(key, 0.0), d.slacks[c.name])
     worst = [k for k, s in sorted(groups.items(), key=lambda kv: -kv[1]) if s > 1e-5]
-    # what the least-violating design actually achieves, in the units of each target
+    # what the least-violating design actually achieves, in the units of each target, in each scenario
     try:
         g = gains_at(r, values_from_log(r, np.array(d.log_values)))
-        rep = summarize(closed_loop(r.controller, r.problem, g), r.problem)
+        reps = [(sc.name, summarize(closed_loop(r.controller, sc.problem, g), sc.problem)) for sc in r.scenarios]
     except Exception:  # noqa: BLE001 - the words below fall back to the normalised miss
-        rep = None
+        reps = []
     bandwidth = next((c for c in r.constraints if c.equality), None) or by_name[ConstraintKind.BANDWIDTH_LOW.value]
     parts = []
     for k in worst:
         c = by_name.get(k) or bandwidth
-        parts.append(f"{c.words.split(' (')[0]} ({_achieved(c, rep, groups[k])})")
+        where, rep = _failing_scenario(c, reps)
+        parts.append(f"{c.words.split(' (')[0]} ({_achieved(c, rep, groups[k])}{where})")
     at_bounds = []
     for n, x in zip(r.free, d.log_values):
         lo, hi = r.bounds[n]
@@ -243,6 +254,15 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
     msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
             "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
     return Status.INFEASIBLE, msg
+
+
+def _failing_scenario(c: Constraint, reps: list[tuple[str, LoopSummary]]) -> tuple[str, LoopSummary | None]:
+    """The scenario to quote for ``c``: the one where a constraint posed in every scenario does worst (its
+    lowest min Re Z), else the nominal one; with its name in words unless it is the nominal one."""
+    if not reps:
+        return "", None
+    name, rep = min(reps, key=lambda nr: nr[1].min_re_z) if c.every_scenario else reps[0]
+    return ("" if name == "nominal" else f", in scenario '{name}'"), rep
 
 
 def _achieved(c: Constraint, rep: LoopSummary | None, slack: float) -> str:
@@ -270,6 +290,7 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
     values = out.values if out.values is not None else out.uncertified
     ver = verification(r)
     gains = rep = cert = None
+    scen: list[dict[str, Any]] = []
     checks_d: list[dict[str, Any]] = []
     bind: list[str] = []
     if values is not None:
@@ -278,6 +299,7 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
         checks = out.checks if out.checks is not None else ver.check_all(r, gains)[0]
         checks_d = [_check_dict(c, words) for c in checks]
         cert, rep = ver.certify(r, gains)
+        scen = ver.scenarios(r, gains)
     if out.values is not None:
         bind = binding(r, checks, out.values, info.get("constant", []))
         status = Status.OPTIMAL if cert.passive or not r.spec.passive else Status.NOT_CERTIFIED
@@ -287,15 +309,24 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
             verified += ("; the total noise RMS within its bound by adaptive numerical integration "
                          "(about 1e-9 relative; the NLP posed it with a 1e-6 margin)")
         msg = (
-            f"{ctrl.name} tuned and certified: {verified}; {passive}; "
+            f"{ctrl.name} tuned and certified: {verified}; {passive}; {_stability_words(scen)}; "
             f"binding: {', '.join(bind) or 'none'}. Reference: {r.reference_source}.{ref_note}"
         )
     else:  # failures: a status and the reason, never an exception
         status, msg = out.status, f"{out.message} Reference: {r.reference_source}.{ref_note}"
     impl = None if prob.implementation is None else prob.implementation.to_dict()
     parts = None if gains is None else objective_parts(r, gains)
-    return TuneResult(status, ctrl.name, gains, rep, None if parts is None else sum(parts.values()), bind,
-                      checks_d, cert, ref_rep, r.reference_source, _clean(info), time.perf_counter() - t0, msg, spec_d, impl, parts)
+    return TuneResult(status, ctrl.name, gains, rep, None if parts is None else sum(parts.values()), bind, checks_d, cert,
+                      ref_rep, r.reference_source, _clean(info), time.perf_counter() - t0, msg, spec_d, impl, parts, scen)
+
+
+def _stability_words(scen: list[dict[str, Any]]) -> str:
+    """The stability margin of the closest scenario, in words: the largest spectral radius, or the slowest pole."""
+    if scen and scen[0]["spectral_radius"] is not None:
+        worst = max(scen, key=lambda s: s["spectral_radius"])
+        return (f"stability margin 1 - |z|max = {1 - worst['spectral_radius']:.3g} "
+                f"(spectral radius {worst['spectral_radius']:.6g}, {worst['name']})")
+    return f"slowest pole at {scen[0]['max_pole_real_rad_s']:.4g} rad/s" if scen else "stability not evaluated"
 
 
 def _check_dict(c: Check, words: Mapping[str, str]) -> dict[str, Any]:

@@ -13,6 +13,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from ..analysis.loops import build_closed_loop
 from ..analysis.summary import summarize
 from ..exact.sign import is_hurwitz, nonnegative_on_interval
@@ -96,6 +98,14 @@ class ExactVerification(Verification):
     def certify(self, r: Resolved, gains: Gains) -> tuple[Any, Any]:
         loop = build_closed_loop(r.controller, r.problem, gains)
         return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)  # the exact certificate, which the summary reuses
+
+    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
+        loop = build_closed_loop(r.controller, r.problem, gains)
+        poles = loop.poles()
+        slowest = float(np.max(poles.real)) if poles.size else -math.inf
+        pas = loop.passivity()
+        return [{"name": "nominal", "stable": loop.stable, "spectral_radius": None, "max_pole_real_rad_s": slowest,
+                 "passive": pas.passive, "min_re_z": pas.min_re_z, "min_re_z_hz": pas.min_re_z_hz}]
 
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         return "every constraint verified exactly", ("passive (exact certificate)" if cert.passive else "not passive (passivity not required)")

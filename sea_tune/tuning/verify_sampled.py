@@ -230,6 +230,16 @@ class SampledVerification(Verification):
         loop = closed_loop(r.controller, r.problem, gains)
         return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)
 
+    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
+        out = []
+        for sc in r.scenarios:
+            loop = SampledLoop(r.controller, sc.problem, gains)
+            pas = loop.passivity()
+            out.append({"name": sc.name, "stable": loop.stable, "spectral_radius": loop.spectral_radius(),
+                        "max_pole_real_rad_s": None, "passive": pas.passive, "min_re_z": pas.min_re_z,
+                        "min_re_z_hz": pas.min_re_z_hz})
+        return out
+
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         impl = r.problem.implementation
         verified = (f"every constraint proved on the sampled loop ({impl.sample_hz:g} Hz, "
