@@ -56,6 +56,13 @@ LIMITS: dict[str, Limit] = {
     # the exact discrete-time tests grow with the delay: 400 samples take 15 s for one PD loop, 1000 three minutes
     "delay_samples": Limit(0, 100, "samples", "loop delay"),
     "response_points": Limit(2, 100000, "", "number of response frequencies"),
+    # [bench]: the rig's magnitudes (bounded so that a run stays finite) and its sizes
+    "bench_substeps": Limit(1, 1000, "", "number of plant sub-steps per sample"),
+    "bench_torque": Limit(1e-9, 1e6, "N m", "bench torque"),
+    "bench_velocity": Limit(1e-9, 1e6, "rad/s", "bench velocity"),
+    "bench_cycles": Limit(1e-3, 1e7, "", "number of cogging periods per revolution"),
+    "bench_counts": Limit(0, 2**40, "", "number of encoder counts per revolution"),
+    "bench_angle": Limit(-1e3, 1e3, "rad", "end-stop angle"),
 }
 
 

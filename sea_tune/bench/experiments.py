@@ -15,9 +15,15 @@
   0.04 rad before the stop, as in the paper; the output then hits the stop.
 
 Each frequency is moved slightly (at most 0.3 % at 80 Hz) so that the
-identification window is a whole number of samples: 15 periods for the
-torque sines, one period for the velocity sines. The DFT at that frequency is
-then exact, with no leakage.
+sine is a whole number of samples: 15 periods for the torque sines, one
+period for the velocity sines. The identification skips the first five
+periods of each (:mod:`.identify`), so that its window is whole periods after
+the start-up transient.
+
+Results are checked: a run whose signals are not finite (a loop that
+diverged with no torque limit to bound it) raises :class:`BenchDiverged`,
+and every identified point and the impact report the fraction of samples
+whose commanded torque exceeded ``bench.torque_limit``.
 
 :func:`simulate` runs one of them and returns the log and its result
 (identified points, or the impact's metrics).
@@ -33,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SeaTuneError
 from ..model.controllers import Controller, get_controller
 from ..model.gains import Gains
 from ..model.problem import Problem, load_problem
@@ -43,10 +49,14 @@ from .logs import BenchLog
 from .plant import BenchSettings, Drive, run
 from .program import ControllerProgram, build_program
 
-__all__ = ["EXPERIMENTS", "Impact", "ImpactResult", "ImpedanceId", "Simulation", "TorqueId", "adaptation_summary",
+__all__ = ["EXPERIMENTS", "BenchDiverged", "Impact", "ImpactResult", "ImpedanceId", "Simulation", "TorqueId", "adaptation_summary",
            "impact_metrics", "simulate"]
 
 EXPERIMENTS = ("torque-id", "impedance-id", "impact")
+
+
+class BenchDiverged(SeaTuneError):
+    """A simulated run whose signals are not finite: the loop diverged (the CLI exits 1 with the reason)."""
 
 
 def _snap(f: np.ndarray, samples_per: float, fs: float) -> np.ndarray:
@@ -248,6 +258,9 @@ class ImpactResult:
         Largest ``|tau_k|``, N m.
     contacts : int
         Separate contacts with the stops.
+    saturation : float or None
+        Fraction of the run's samples whose commanded torque exceeds the
+        torque limit (None when the log has no ``tau_m``).
     """
 
     approach_velocity: float
@@ -260,6 +273,7 @@ class ImpactResult:
     peak_contact_torque: float
     peak_spring_torque: float
     contacts: int
+    saturation: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -269,8 +283,8 @@ class ImpactResult:
         return cls(**d)
 
 
-def impact_metrics(log: BenchLog, rest_velocity: float) -> ImpactResult:
-    """The impact's metrics from its log (see :class:`ImpactResult`)."""
+def impact_metrics(log: BenchLog, rest_velocity: float, torque_limit: float = math.inf) -> ImpactResult:
+    """The impact's metrics from its log (see :class:`ImpactResult`; ``torque_limit`` in N m)."""
     fs = log.sample_hz
     v = np.asarray(log["theta_dot"], float)
     fc = np.asarray(log["contact_torque"], float)
@@ -307,6 +321,7 @@ def impact_metrics(log: BenchLog, rest_velocity: float) -> ImpactResult:
         peak_contact_torque=float(np.max(np.abs(fc))),
         peak_spring_torque=float(np.max(np.abs(log["tau_k_true"]))),
         contacts=contacts,
+        saturation=float(np.mean(np.abs(log["tau_m"]) > torque_limit)) if "tau_m" in log.columns else None,
     )
 
 
@@ -443,20 +458,35 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
     fs = prob.implementation.sample_hz
     prog = build_program(ctrl, prob.plant, g, prob.implementation, adapt=s.adapt, adapt_b=s.adapt_b)
     meta = {"protocol": experiment, "controller": ctrl.name, "problem": prob.name, "seed": str(s.seed),
-            "linear": str(linear).lower(), "sample_hz": f"{fs:g}", "substeps": str(s.substeps)}
+            "linear": str(linear).lower(), "sample_hz": f"{fs:g}", "substeps": str(s.substeps),
+            "torque_limit": repr(s.torque_limit)}
     t0 = time.perf_counter()
     proto, exc, sig = _run_protocol(experiment, protocol, prog, prob, ctrl, s, progress)
     wall = time.perf_counter() - t0
     n = exc.size
     log = BenchLog({"time_s": np.arange(n) / fs, "excitation_hz": exc, **sig}, meta)
+    _check_finite(log, s)
     result: IdentificationResult | ImpactResult
     if isinstance(proto, Impact):
-        result = impact_metrics(log, proto.rest_velocity)
+        result = impact_metrics(log, proto.rest_velocity, s.torque_limit)
     else:
         sigma = prob.sensors.torque if s.noise else None
-        result = identify(log, "torque" if experiment == "torque-id" else "impedance", torque_sigma=sigma)
+        result = identify(log, "torque" if experiment == "torque-id" else "impedance", torque_sigma=sigma,
+                          torque_limit=s.torque_limit)
     return Simulation(experiment, ctrl.name, log, result, prog, s, n / fs, wall,
                       adaptation_summary(ctrl, prob, g, prog, log))
+
+
+def _check_finite(log: BenchLog, s: BenchSettings) -> None:
+    """Raise :class:`BenchDiverged` at the first sample where a plant or controller signal is not finite."""
+    for name in ("tau_k_true", "q_dot_true", "theta_dot", "tau_m"):
+        bad = np.nonzero(~np.isfinite(log[name]))[0]
+        if bad.size:
+            t = float(log["time_s"][int(bad[0])])
+            bound = ("nothing bounds it with bench.torque_limit = inf" if math.isinf(s.torque_limit)
+                     else "the [bench] forces are too large for the plant step")
+            raise BenchDiverged(f"the simulation diverged: {name} is not finite from time_s = {t:.6g} s ({bound}); "
+                                "check the gains and the [bench] values")
 
 
 def _run_protocol(experiment: str, protocol: TorqueId | ImpedanceId | Impact | None, prog: ControllerProgram,

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
 
-from .._io import check_writable, read_user_text
+from .._io import check_writable
 from ..errors import SeaTuneError
 
 __all__ = ["COLUMNS", "FORMAT", "BenchLog", "LogFormatError", "read_csv", "required_columns"]
@@ -118,31 +118,29 @@ class BenchLog:
         t = np.asarray(self.columns["time_s"], float)
         if t.size < 3:
             raise LogFormatError(f"{where}: {t.size} sample(s); a log needs at least a few periods of each sine")
-        dt = np.diff(t)
-        step = float(np.median(dt))
-        if not step > 0:
-            raise LogFormatError(f"{where}: time_s must increase (median step {step:g} s)")
-        back = np.nonzero(dt <= 0)[0]
-        if back.size:  # rows out of order or repeated: say so, rather than call it a gap further on
-            i = int(back[0])
-            raise LogFormatError(
-                f"{where}: time_s must increase from row to row, but goes from {t[i]:.6g} s to {t[i + 1]:.6g} s "
-                f"at data row {i + 2}; sort the rows and drop repeated samples"
-            )
-        gap = np.nonzero(dt > GAP * step)[0]
-        if gap.size:
-            i = int(gap[0])
-            raise LogFormatError(
-                f"{where}: gap in the sampling after time_s = {t[i]:.6g} s ({dt[i]:.3g} s against the {step:.3g} s step); "
-                "the FFT identification needs every sample (split the log at the gap or fill it)"
-            )
-        odd = np.nonzero(np.abs(dt - step) > JITTER * step)[0]
-        if odd.size:
-            i = int(odd[0])
-            raise LogFormatError(
-                f"{where}: non-uniform sampling at time_s = {t[i]:.6g} s (step {dt[i]:.6g} s against the median "
-                f"{step:.6g} s, more than {100 * JITTER:g} % off); resample the log to a uniform rate"
-            )
+        step = float(np.median(np.diff(t)))
+        message = sampling_error(t, step, 0)
+        if message:
+            raise LogFormatError(f"{where}: {message}")
+
+    def decimated(self, every: int) -> BenchLog:
+        """Every ``every``-th sample (``--log-every``); ``meta`` records it and the new rate."""
+        if every == 1:
+            return self
+        meta = dict(self.meta)
+        meta["decimated_every"] = str(every)
+        if "sample_hz" in meta:
+            meta["sample_hz"] = f"{float(meta['sample_hz']) / every:g}"
+        return BenchLog({k: np.asarray(v)[::every] for k, v in self.columns.items()}, meta)
+
+    def write(self, path: str | Path) -> None:
+        """Write the log atomically: NumPy ``.npz`` by that extension, else CSV (see the module docstring)."""
+        if str(path).lower().endswith(".npz"):
+            from .logfile import write_npz
+
+            write_npz(self, path)
+        else:
+            self.to_csv(path)
 
     # ------------------------------------------------------------- CSV
 
@@ -163,43 +161,48 @@ class BenchLog:
 
 
 def read_csv(path: str | Path) -> BenchLog:
-    """Read a log in the documented CSV format.
+    """Read a whole log (CSV, or ``.npz`` by extension) into memory; :mod:`.logfile` streams one instead.
 
     Raises
     ------
     LogFormatError
-        Unreadable file, no header, duplicate or unknown-looking header,
-        non-numeric rows (the message gives the line), ragged rows.
+        Unreadable file, no header, duplicate header names (case-insensitive),
+        non-numeric or ragged rows (the message gives the line).
     """
-    p = Path(path)
-    text = read_user_text(p, "log file", LogFormatError)
-    lines = text.splitlines()
-    meta: dict[str, str] = {}
-    i = 0
-    while i < len(lines) and (lines[i].startswith("#") or not lines[i].strip()):
-        body = lines[i].lstrip("#").strip()
-        if ":" in body:
-            k, _, val = body.partition(":")
-            meta[k.strip()] = val.strip()
-        i += 1
-    if i >= len(lines):
-        raise LogFormatError(f"{p}: no header line of column names (expected e.g. {','.join(COLUMNS[:4])})")
-    names = [c.strip() for c in lines[i].split(",")]
-    if any(not c for c in names) or len(set(names)) != len(names):
-        raise LogFormatError(f"{p}: the header line {lines[i]!r} must name each column once, comma separated")
-    header_line = i + 1
-    body = lines[i + 1:]
-    while body and not body[-1].strip():
-        body.pop()
-    if not body:
-        raise LogFormatError(f"{p}: no data rows after the header")
-    try:
-        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2, dtype=float)
-    except ValueError:
-        raise LogFormatError(f"{p}: {_row_error(body, len(names), header_line)}") from None
-    if data.shape[1] != len(names):
-        raise LogFormatError(f"{p}: rows have {data.shape[1]} fields but the header names {len(names)} columns")
-    return BenchLog({n: data[:, j].copy() for j, n in enumerate(names)}, meta)
+    from .logfile import open_log
+
+    with open_log(path) as stream:
+        parts = list(stream.chunks())
+        names, meta = stream.names, stream.meta
+    if not parts:
+        raise LogFormatError(f"{path}: no data rows after the header")
+    return BenchLog({n: np.concatenate([c[n] for c in parts]) for n in names}, meta)
+
+
+def sampling_error(t: np.ndarray, step: float, row0: int) -> str:
+    """Why the times ``t`` (data rows ``row0 + 1`` on) are not uniform at ``step`` s, or "" if they are.
+
+    The first problem found wins, in this order: a step back, a gap, jitter.
+    """
+    dt = np.diff(t)
+    if not step > 0:
+        return f"time_s must increase (median step {step:g} s)"
+    back = np.nonzero(dt <= 0)[0]
+    if back.size:  # rows out of order or repeated: say so, rather than call it a gap further on
+        i = int(back[0])
+        return (f"time_s must increase from row to row, but goes from {t[i]:.6g} s to {t[i + 1]:.6g} s "
+                f"at data row {row0 + i + 2}; sort the rows and drop repeated samples")
+    gap = np.nonzero(dt > GAP * step)[0]
+    if gap.size:
+        i = int(gap[0])
+        return (f"gap in the sampling after time_s = {t[i]:.6g} s ({dt[i]:.3g} s against the {step:.3g} s step); "
+                "the FFT identification needs every sample (split the log at the gap or fill it)")
+    odd = np.nonzero(np.abs(dt - step) > JITTER * step)[0]
+    if odd.size:
+        i = int(odd[0])
+        return (f"non-uniform sampling at time_s = {t[i]:.6g} s (step {dt[i]:.6g} s against the median "
+                f"{step:.6g} s, more than {100 * JITTER:g} % off); resample the log to a uniform rate")
+    return ""
 
 
 def _row_error(body: list[str], ncols: int, header_line: int) -> str:

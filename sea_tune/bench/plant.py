@@ -39,6 +39,7 @@ sub-steps. Why this scheme rather than a general ODE solver:
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
@@ -55,6 +56,9 @@ __all__ = ["OUTPUTS", "BenchSettings", "run"]
 
 #: the output sides a run can have
 OUTPUTS = ("locked", "prescribed", "free")
+#: wall time of one compiled chunk, s (a signal waits for the end of a chunk), and the first chunk's samples
+CHUNK_S = 0.1
+FIRST_CHUNK = 1000
 
 
 @dataclass(frozen=True)
@@ -132,26 +136,35 @@ class BenchSettings:
     adapt_b: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("substeps", "seed", "deflection_counts", "motor_counts"):
+        for name, limit in (("substeps", "bench_substeps"), ("seed", None), ("deflection_counts", "bench_counts"),
+                            ("motor_counts", "bench_counts")):
             val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, int) or val < (1 if name == "substeps" else 0):
-                least = 1 if name == "substeps" else 0
+            least = 1 if name == "substeps" else 0
+            if isinstance(val, bool) or not isinstance(val, int) or val < least:
                 raise ParameterError(f"bench.{name} must be a whole number >= {least}, got {val!r}")
+            if limit is not None:
+                v.within(f"bench.{name}", val, limit)
         for name in ("noise", "adapt", "adapt_b"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"bench.{name} must be true or false, got {getattr(self, name)!r}")
         lim = self.torque_limit
         if isinstance(lim, bool) or not isinstance(lim, (int, float)) or math.isnan(lim) or lim <= 0:
             raise ParameterError(f"bench.torque_limit must be a positive number of N m (inf for none), got {lim!r}")
+        if not math.isinf(lim):
+            v.within("bench.torque_limit", float(lim), "bench_torque")
         object.__setattr__(self, "torque_limit", float(lim))
-        for name in ("viscous", "coulomb", "stiction", "cogging", "load_damping", "contact_damping"):
-            object.__setattr__(self, name, v.nonnegative(f"bench.{name}", getattr(self, name)))
-        for name in ("stribeck_velocity", "friction_smoothing", "cogging_cycles", "load_inertia", "contact_stiffness"):
-            object.__setattr__(self, name, v.positive(f"bench.{name}", getattr(self, name)))
+        for name, limit in (("viscous", "damping"), ("coulomb", "bench_torque"), ("stiction", "bench_torque"),
+                            ("cogging", "bench_torque"), ("load_damping", "damping"), ("contact_damping", "damping")):
+            object.__setattr__(self, name, v.nonnegative(f"bench.{name}", getattr(self, name), limit=limit))
+        for name, limit in (("stribeck_velocity", "bench_velocity"), ("friction_smoothing", "bench_velocity"),
+                            ("cogging_cycles", "bench_cycles"), ("load_inertia", "inertia"),
+                            ("contact_stiffness", "stiffness")):
+            object.__setattr__(self, name, v.positive(f"bench.{name}", getattr(self, name), limit=limit))
         stops = self.end_stops
         if not isinstance(stops, (list, tuple)) or len(stops) != 2:
             raise ParameterError(f"bench.end_stops must be [lower, upper] in rad, got {stops!r}")
-        lo, hi = v.real("bench.end_stops[0]", stops[0]), v.real("bench.end_stops[1]", stops[1])
+        lo = v.real("bench.end_stops[0]", stops[0], limit="bench_angle")
+        hi = v.real("bench.end_stops[1]", stops[1], limit="bench_angle")
         if not lo < 0.0 < hi:
             raise ParameterError(f"bench.end_stops must have lower < 0 < upper (the output starts at 0), got {list(stops)!r}")
         object.__setattr__(self, "end_stops", (lo, hi))
@@ -383,8 +396,7 @@ class Drive:
 
 def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *, output: str,
         tau_d: np.ndarray | None = None, velocity: np.ndarray | None = None, acceleration: np.ndarray | None = None,
-        drive: Drive | None = None, progress: Callable[[float], None] | None = None,
-        chunk: int = 50_000) -> dict[str, np.ndarray]:
+        drive: Drive | None = None, progress: Callable[[float], None] | None = None) -> dict[str, np.ndarray]:
     """Run controller and plant from rest.
 
     Parameters
@@ -407,6 +419,11 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     progress : callable, optional
         Called with the fraction done after each chunk.
 
+    The compiled kernel holds the interpreter for as long as a call lasts, so
+    the run is cut into chunks of about :data:`CHUNK_S` of wall time each (the
+    first :data:`FIRST_CHUNK` samples, then sized from the measured rate):
+    a signal is handled within that time.
+
     Returns
     -------
     dict
@@ -427,14 +444,17 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     st = _run_state(n, pa, program, settings)
     mats = plant_matrices(plant, settings, 1.0 / (fs * m), output)  # the sub-step's exact propagators
     code = OUTPUTS.index(output)
-    k = 0
+    k, nn = 0, FIRST_CHUNK
     while k < n:
-        nn = min(chunk, n - k)
+        nn = min(nn, n - k)
+        t0 = time.perf_counter()
         K.run_chunk(k, nn, m, code, mats["phi"], mats["gu"], mats["gc"], mats["gv0"], mats["gv1"], vprof, aprof,
                     tau_d, st["noise"], par, pa["sos"], pa["sec_start"], pa["path_in"], pa["path_gain"], pa["n_law"],
                     pa["adapt"], st["apar"], pa["i_ref"], pa["i_rate"], pa["i_der"], 1 if drive is not None else 0,
                     st["x"], st["zs"], st["buf"], st["ist"], st["ahat"], st["dst"], st["out"])
         k += nn
+        # the next chunk sized from the rate just measured, so that one lasts about CHUNK_S
+        nn = min(4 * nn, max(FIRST_CHUNK, int(nn * CHUNK_S / max(time.perf_counter() - t0, 1e-6))))
         if progress is not None:
             progress(k / n)
     sig = {name: st["out"][:, i].copy() for i, name in enumerate(SIGNALS)}
