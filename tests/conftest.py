@@ -38,6 +38,8 @@ ACCEPTANCE = (
     "tests/test_tuner.py::test_scenario_robust_tuning_holds_in_every_corner",
     # a whole impedance identification written to CSV and read back (fast: tests/test_bench_cli.py's others)
     "tests/test_bench_cli.py::test_log_round_trip_gives_the_same_points",
+    # a 317 MB CSV written, then identify interrupted (the fast tier checks that it streams)
+    "tests/test_bench_truth.py::test_signal_stops_identify_within_a_second",
 )
 
 

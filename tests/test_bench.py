@@ -18,20 +18,20 @@ PROB_FILE = Path(__file__).resolve().parents[1] / "problems" / "symbitron.toml"
 
 @pytest.mark.parametrize("name", st.PAPER_CONTROLLERS)
 def test_linear_bench_equals_analysis(name):
-    """Issue 10 acceptance: with --linear the paper's torque identification (whole protocol, H over the
-    whole excitation as the paper takes it) matches the analysis within 1 % and 1 deg up to 20 Hz, and the
-    impedance identification Z up to 10 Hz. The reference is the sampled loop's H and Z, the functions
-    ``sea-tune analyze --response`` tabulates.
+    """Issue 10 acceptance, over the whole band since issue 17: with --linear the paper's torque identification
+    (whole protocol, 0.05-80 Hz) matches the analysis within 1 % and 1 deg, and the impedance identification Z
+    up to 10 Hz. The reference is the sampled loop's H and Z, the functions ``sea-tune analyze --response``
+    tabulates.
 
-    Measured (this machine): H within 0.77 % and 0.49 deg (cpid, fsfm worst; the start-up transient of
-    each sine inside the paper's window), Z within 5e-6 and 2e-4 deg.
+    Measured (this machine): H within 0.027 % and 0.0003 deg for eight of the nine, MRAC 0.09 % and 0.54 deg
+    (its lightly damped 72 Hz mode, 29 1/s, still rings at 80 Hz after the 0.15 s settling skip); Z within
+    5e-6 and 2e-4 deg. Before the settling skip (the whole 15 periods): pd-dob -2.8 % and +1.02 deg at 26-80 Hz.
     """
     loop = st.closed_loop(name, PROB)
     h = simulate("torque-id", name, PROB, linear=True).result
     f = h.frequencies_hz()
     assert f.size == 47 and f[0] == pytest.approx(0.05, rel=1e-3) and f[-1] == pytest.approx(80.0, rel=3e-3)
-    sel = f <= 20.0
-    r = h.values()[sel] / loop.H(2 * math.pi * f[sel])
+    r = h.values() / loop.H(2 * math.pi * f)
     assert np.max(np.abs(np.abs(r) - 1)) < 0.01
     assert np.max(np.abs(np.angle(r, deg=True))) < 1.0
     z = simulate("impedance-id", name, PROB, linear=True).result

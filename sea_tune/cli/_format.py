@@ -110,8 +110,16 @@ def format_bench(result: Any) -> str:
     """Identified points, or an impact's metrics, as text."""
     if hasattr(result, "points"):
         unit = "" if result.kind == "torque" else " N m s/rad"
-        out = [f"{'frequency Hz':>12}  {'magnitude' + unit:>20}  {'phase deg':>9}  periods"]
-        out += [f"{p.frequency_hz:12.4g}  {p.magnitude:20.5g}  {p.phase_deg:9.2f}  {p.periods:7.3g}" for p in result.points]
+        out = [f"{'frequency Hz':>12}  {'magnitude' + unit:>20}  {'phase deg':>9}  periods  saturation"]
+        out += [f"{p.frequency_hz:12.4g}  {p.magnitude:20.5g}  {p.phase_deg:9.2f}  {p.periods:7.3g}  "
+                + ("   -" if p.saturation is None else f"{100 * p.saturation:6.1f} %" + (" SATURATED" if p.saturated else ""))
+                for p in result.points]
+        if result.torque_limit is None:
+            out.append("saturation not assessed: the log needs tau_m and a torque limit (--torque-limit)")
+        else:
+            out.append(f"saturated: {result.saturated_points} of {len(result.points)} points (more than 1 % of their "
+                       f"window above the {result.torque_limit:g} N m torque limit)"
+                       + ("; MOSTLY SATURATED: this is the saturated loop's response" if result.mostly_saturated else ""))
         if result.pause is not None:
             pz = result.pause
             out.append(f"torque in the pauses: median RMS {pz.median_rms:.3g} N m, max {pz.max_rms:.3g} N m over "

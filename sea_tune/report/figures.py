@@ -23,23 +23,31 @@ def _pyplot() -> Any:
     return plt
 
 
-def plot_identification(result: Any, path: str | Path, *, title: str = "",
-                        reference: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-    """Bode plot of identified points (an :class:`~sea_tune.bench.identify.IdentificationResult`).
+def plot_identification(result: Any, path: str | Path | None = None, *, fmt: str = "png", title: str = "",
+                        reference: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
+    """Bode plot of identified points (an :class:`~sea_tune.bench.identify.IdentificationResult`); returns its bytes.
 
-    ``reference`` is ``(frequency_hz, complex response)`` drawn as a line (for example the analysis).
+    Saturated points are drawn as red crosses. ``reference`` is ``(frequency_hz,
+    complex response)`` drawn as a line (for example the analysis). ``fmt``:
+    png, svg or pdf; ``path``, if given, is written too (plainly: the CLI
+    writes the returned bytes atomically itself).
     """
     plt = _pyplot()
     f = result.frequencies_hz()
     v = result.values()
+    sat = np.array([p.saturated for p in result.points], bool)
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
     label = "|H|" if result.kind == "torque" else "|Z| (N m s/rad)"
-    ax1.loglog(f, np.abs(v), "o", label="identified")
-    ax2.semilogx(f, np.degrees(np.angle(v)), "o")
+    ax1.loglog(f[~sat], np.abs(v[~sat]), "o", label="identified")
+    ax2.semilogx(f[~sat], np.degrees(np.angle(v[~sat])), "o")
+    if sat.any():
+        ax1.loglog(f[sat], np.abs(v[sat]), "x", color="red", ms=8, label="saturated (> 1 % of the window)")
+        ax2.semilogx(f[sat], np.degrees(np.angle(v[sat])), "x", color="red", ms=8)
     if reference is not None:
         fr, r = reference
         ax1.loglog(fr, np.abs(r), "-", label="analysis")
         ax2.semilogx(fr, np.degrees(np.angle(r)), "-")
+    if reference is not None or sat.any():
         ax1.legend()
     ax1.set_ylabel(label)
     ax2.set_ylabel("phase (deg)")
@@ -47,13 +55,11 @@ def plot_identification(result: Any, path: str | Path, *, title: str = "",
     ax1.set_title(title)
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    return _render(plt, fig, path, fmt)
 
 
-def plot_impact(log: Any, path: str | Path, *, title: str = "") -> None:
-    """Output velocity and torques of an impact run (a :class:`~sea_tune.bench.logs.BenchLog`)."""
+def plot_impact(log: Any, path: str | Path | None = None, *, fmt: str = "png", title: str = "") -> bytes:
+    """Output velocity and torques of an impact run (a :class:`~sea_tune.bench.logs.BenchLog`); returns its bytes."""
     plt = _pyplot()
     t = log["time_s"]
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
@@ -65,9 +71,23 @@ def plot_impact(log: Any, path: str | Path, *, title: str = "") -> None:
     ax2.set_xlabel("time (s)")
     ax2.legend()
     ax1.set_title(title)
+    return _render(plt, fig, path, fmt)
+
+
+def _render(plt: Any, fig: Any, path: str | Path | None, fmt: str) -> bytes:
+    """The figure's bytes in ``fmt`` (written to ``path`` too, if given); the figure is closed."""
+    import io
+
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format=fmt)
+    finally:
+        plt.close(fig)
+    data = buf.getvalue()
+    if path is not None:
+        Path(path).write_bytes(data)
+    return data
 
 
 def plot_fronts(front: Any, path: str | Path | None = None, *, fmt: str = "png", title: str = "") -> bytes:
