@@ -192,7 +192,7 @@ def test_identify_memory_does_not_grow_with_the_log(tmp_path):
         tracemalloc.stop()
         assert len(res.points) == (50 if name == "s.csv" else 150)
     assert peaks[1] < 1.2 * peaks[0], peaks
-    from sea_tune.bench.logfile import open_log
+    from sea_tune.bench.logs import open_log
 
     with open_log(tmp_path / "l.csv") as stream:  # read lazily: the first chunk comes before the file is read
         first = next(stream.chunks())
@@ -236,7 +236,7 @@ def test_a_diverging_run_exits_1(tmp_path):
     g = replace(g, KP=100 * g.KP)
     assert not st.closed_loop("pd", PROB, g).stable
     proto = TorqueId((2.0,), (5.0,), repetitions=20)
-    with pytest.raises(BenchDiverged, match="diverged: tau_k_true is not finite from time_s = 3.3.*torque_limit = inf"):
+    with pytest.raises(BenchDiverged, match="diverged: tau_k_true is not finite from time_s = 3.3.* s .bench.torque_limit = inf"):
         simulate("torque-id", "pd", PROB, gains=g, protocol=proto, linear=True)
     (tmp_path / "g.json").write_text(json.dumps(g.as_dict()))
     r = cli("simulate", "torque-id", "--controller", "pd", "--gains", "g.json", "--linear", "--json", cwd=tmp_path)
@@ -281,26 +281,10 @@ def test_plots_are_written_atomically(tmp_path, monkeypatch, capsys):
 # ------------------------------------------------------------------ 16: signals
 
 
-def _default_signals() -> None:
-    for s in CODES:
-        signal.signal(s, signal.SIG_DFL)
-
-
 def _interrupt(args: list[str], cwd: Path, sig: int, after_s: float) -> tuple[subprocess.CompletedProcess, float]:
-    p = subprocess.Popen([sys.executable, "-m", "sea_tune.cli", *args], cwd=cwd, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals)
-    try:
-        time.sleep(after_s)
-        assert p.poll() is None, f"ended before the signal: {p.communicate()}"
-        p.send_signal(sig)
-        ts = time.monotonic()
-        out, err = p.communicate(timeout=60)
-        took = time.monotonic() - ts
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-    return subprocess.CompletedProcess(args, p.returncode, out, err), took
+    from test_interrupts import interrupt
+
+    return interrupt([sys.executable, "-m", "sea_tune.cli", *args], cwd, sig, after_s=after_s)
 
 
 @pytest.mark.parametrize("sig", list(CODES), ids=lambda s: signal.Signals(s).name)

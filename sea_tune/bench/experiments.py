@@ -16,14 +16,8 @@
 
 Each frequency is moved slightly (at most 0.3 % at 80 Hz) so that the
 sine is a whole number of samples: 15 periods for the torque sines, one
-period for the velocity sines. The identification skips the first five
-periods of each (:mod:`.identify`), so that its window is whole periods after
-the start-up transient.
-
-Results are checked: a run whose signals are not finite (a loop that
-diverged with no torque limit to bound it) raises :class:`BenchDiverged`,
-and every identified point and the impact report the fraction of samples
-whose commanded torque exceeded ``bench.torque_limit``.
+period for the velocity sines (the identification's settling skip: :mod:`.identify`).
+A run whose signals are not finite raises :class:`BenchDiverged`; results report saturation.
 
 :func:`simulate` runs one of them and returns the log and its result
 (identified points, or the impact's metrics).
@@ -465,28 +459,15 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
     wall = time.perf_counter() - t0
     n = exc.size
     log = BenchLog({"time_s": np.arange(n) / fs, "excitation_hz": exc, **sig}, meta)
-    _check_finite(log, s)
-    result: IdentificationResult | ImpactResult
-    if isinstance(proto, Impact):
-        result = impact_metrics(log, proto.rest_velocity, s.torque_limit)
-    else:
-        sigma = prob.sensors.torque if s.noise else None
-        result = identify(log, "torque" if experiment == "torque-id" else "impedance", torque_sigma=sigma,
-                          torque_limit=s.torque_limit)
+    if (bad := log.first_non_finite(("tau_k_true", "q_dot_true", "theta_dot", "tau_m"))) is not None:
+        raise BenchDiverged(f"the simulation diverged: {bad[0]} is not finite from time_s = {bad[1]:.6g} s (bench."
+                            f"torque_limit = {s.torque_limit:g}); check the gains and the [bench] values")
+    result: IdentificationResult | ImpactResult = (
+        impact_metrics(log, proto.rest_velocity, s.torque_limit) if isinstance(proto, Impact) else
+        identify(log, "torque" if experiment == "torque-id" else "impedance", torque_limit=s.torque_limit,
+                 torque_sigma=prob.sensors.torque if s.noise else None))
     return Simulation(experiment, ctrl.name, log, result, prog, s, n / fs, wall,
                       adaptation_summary(ctrl, prob, g, prog, log))
-
-
-def _check_finite(log: BenchLog, s: BenchSettings) -> None:
-    """Raise :class:`BenchDiverged` at the first sample where a plant or controller signal is not finite."""
-    for name in ("tau_k_true", "q_dot_true", "theta_dot", "tau_m"):
-        bad = np.nonzero(~np.isfinite(log[name]))[0]
-        if bad.size:
-            t = float(log["time_s"][int(bad[0])])
-            bound = ("nothing bounds it with bench.torque_limit = inf" if math.isinf(s.torque_limit)
-                     else "the [bench] forces are too large for the plant step")
-            raise BenchDiverged(f"the simulation diverged: {name} is not finite from time_s = {t:.6g} s ({bound}); "
-                                "check the gains and the [bench] values")
 
 
 def _run_protocol(experiment: str, protocol: TorqueId | ImpedanceId | Impact | None, prog: ControllerProgram,

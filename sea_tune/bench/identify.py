@@ -255,7 +255,7 @@ def identify(log: BenchLog, kind: str, *, torque_sigma: float | None = None, tor
         excitation, a segment with too few periods, an excitation that is not
         a stepped sine, or a result that is not finite.
     """
-    from .logfile import CHUNK_ROWS
+    from .logs import CHUNK_ROWS
 
     cols = _columns(kind, list(log.columns), where)
     n = len(log)
@@ -265,8 +265,8 @@ def identify(log: BenchLog, kind: str, *, torque_sigma: float | None = None, tor
 
 def identify_file(path: str | Path, kind: str, *, torque_sigma: float | None = None,
                   torque_limit: float | None = None) -> IdentificationResult:
-    """:func:`identify` on a log file (CSV or ``.npz``), streamed in chunks (:mod:`.logfile`)."""
-    from .logfile import open_log
+    """:func:`identify` on a log file (CSV or ``.npz``), streamed in chunks (:func:`~.logs.open_log`)."""
+    from .logs import open_log
 
     with open_log(path) as stream:
         cols = _columns(kind, stream.names, str(path))

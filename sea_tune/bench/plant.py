@@ -56,9 +56,8 @@ __all__ = ["OUTPUTS", "BenchSettings", "run"]
 
 #: the output sides a run can have
 OUTPUTS = ("locked", "prescribed", "free")
-#: wall time of one compiled chunk, s (a signal waits for the end of a chunk), and the first chunk's samples
-CHUNK_S = 0.1
-FIRST_CHUNK = 1000
+#: wall time of one compiled chunk, s (sized from the measured rate after a first one of FIRST_CHUNK samples)
+CHUNK_S, FIRST_CHUNK = 0.1, 1000
 
 
 @dataclass(frozen=True)
@@ -138,12 +137,10 @@ class BenchSettings:
     def __post_init__(self) -> None:
         for name, limit in (("substeps", "bench_substeps"), ("seed", None), ("deflection_counts", "bench_counts"),
                             ("motor_counts", "bench_counts")):
-            val = getattr(self, name)
-            least = 1 if name == "substeps" else 0
+            val, least = getattr(self, name), 1 if name == "substeps" else 0
             if isinstance(val, bool) or not isinstance(val, int) or val < least:
                 raise ParameterError(f"bench.{name} must be a whole number >= {least}, got {val!r}")
-            if limit is not None:
-                v.within(f"bench.{name}", val, limit)
+            _ = v.within(f"bench.{name}", val, limit) if limit else None
         for name in ("noise", "adapt", "adapt_b"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"bench.{name} must be true or false, got {getattr(self, name)!r}")
@@ -417,12 +414,8 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     drive : Drive, optional
         ``output="free"``: the approach of the impact; ``tau_d`` is then the drive's command.
     progress : callable, optional
-        Called with the fraction done after each chunk.
-
-    The compiled kernel holds the interpreter for as long as a call lasts, so
-    the run is cut into chunks of about :data:`CHUNK_S` of wall time each (the
-    first :data:`FIRST_CHUNK` samples, then sized from the measured rate):
-    a signal is handled within that time.
+        Called with the fraction done after each chunk (of about :data:`CHUNK_S` of wall time: a signal waits
+        for the compiled kernel's call to end).
 
     Returns
     -------
@@ -446,14 +439,12 @@ def run(program: ControllerProgram, problem: Problem, settings: BenchSettings, *
     code = OUTPUTS.index(output)
     k, nn = 0, FIRST_CHUNK
     while k < n:
-        nn = min(nn, n - k)
-        t0 = time.perf_counter()
+        nn, t0 = min(nn, n - k), time.perf_counter()
         K.run_chunk(k, nn, m, code, mats["phi"], mats["gu"], mats["gc"], mats["gv0"], mats["gv1"], vprof, aprof,
                     tau_d, st["noise"], par, pa["sos"], pa["sec_start"], pa["path_in"], pa["path_gain"], pa["n_law"],
                     pa["adapt"], st["apar"], pa["i_ref"], pa["i_rate"], pa["i_der"], 1 if drive is not None else 0,
                     st["x"], st["zs"], st["buf"], st["ist"], st["ahat"], st["dst"], st["out"])
         k += nn
-        # the next chunk sized from the rate just measured, so that one lasts about CHUNK_S
         nn = min(4 * nn, max(FIRST_CHUNK, int(nn * CHUNK_S / max(time.perf_counter() - t0, 1e-6))))
         if progress is not None:
             progress(k / n)
