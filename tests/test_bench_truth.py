@@ -307,3 +307,22 @@ def test_signal_stops_identify_within_a_second(tmp_path):
     r, took = _interrupt(["identify", "--log", "long.csv", "--kind", "torque"], tmp_path, signal.SIGINT, 1.2)
     assert took < 1.0, f"{took:.2f} s from SIGINT to exit"
     assert r.returncode == 130 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_kernel_chunks_last_a_fraction_of_a_second(monkeypatch):
+    """The compiled kernel holds the interpreter while it runs, so its calls are kept to about 0.1 s each. Before:
+    50,000 samples a call whatever the sub-steps, 1.2 s here at 1000 sub-steps with friction (10,000 sub-steps,
+    which the limits now refuse, took 12 s)."""
+    from sea_tune.bench import _kernel as K
+
+    real, took = K.run_chunk, []
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        real(*args)
+        took.append(time.perf_counter() - t0)
+
+    monkeypatch.setattr(K, "run_chunk", timed)
+    rig = BenchSettings(substeps=1000, coulomb=0.5, cogging=0.1, friction_smoothing=0.01)
+    simulate("torque-id", "pd", PROB, protocol=TorqueId((1.0,), (5.0,), repetitions=60), settings=rig)
+    assert len(took) > 5 and max(took[1:]) < 0.35, took  # the first call also loads the compiled code
