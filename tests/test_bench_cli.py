@@ -58,10 +58,13 @@ def test_simulate_impact_and_export_outputs(tmp_path):
     for key in ("rebound_ratio", "time_to_rest_s", "zero_crossings", "decay_ratio", "peak_contact_torque"):
         assert key in doc
     out = tmp_path / "c.h"
+    # the analytic pd-dob sits at its marginal alpha: float32 coefficients make it active (the export refuses)
     r = run("export", "--controller", "pd-dob", "--format", "c", "--cmsis", "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 1 and "rounded to float32, lose the certificate" in r.stderr and not out.exists(), r.stderr
+    r = run("export", "--controller", "fsft", "--format", "c", "--cmsis", "--out", str(out), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     text = out.read_text()
-    assert "arm_biquad_cascade_df1_f32" in text and "static inline float sea_step" in text
+    assert "arm_biquad_cascade_df1_f32" in text and "static inline float c_step" in text  # the prefix is the file's stem
     r = run("export", "--controller", "cpid", "--format", "json", cwd=tmp_path)
     assert json.loads(r.stdout)["controller"] == "cpid"
 

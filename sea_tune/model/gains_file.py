@@ -100,7 +100,7 @@ def read_gains_file(path: str, controller: Any, impl: Implementation | None = No
                 f"gains file {path} is a sea-tune solve result for {comment_text(name, 40)}, not {controller.name}; "
                 f"export it with --controller {comment_text(name, 40)}, or solve {controller.name}")
         status = doc.get("status")
-        status = comment_text(status, 40) if status is not None else "unknown"
+        status = comment_text(status, 40) if status is not None else None  # {"gains": ...} alone is a plain wrapper
         doc = doc["gains"]
     if not isinstance(doc, dict):
         raise ParameterError(f"gains file {path} must hold a JSON object of gains, e.g. {{\"KP\": 2.7, \"KD\": 0.095}}")
