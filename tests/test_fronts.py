@@ -194,7 +194,11 @@ def _small(executor):
 
 
 def test_executors_agree_bit_for_bit(tmp_path):
-    """Serial, a process pool and a Dask LocalCluster on 127.0.0.1 give the same front, but for wall times."""
+    """Serial, a process pool and a Dask LocalCluster on 127.0.0.1 give the same front, but for wall times.
+
+    Bit for bit because every worker is this machine, with its libraries: each task is the same arithmetic on
+    the same inputs. Across machines it need not be (see the README), and no test compares that bit for bit.
+    """
     distributed = pytest.importorskip("distributed")
     serial = _small(None).to_dict(wall_times=False)
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
