@@ -7,8 +7,9 @@ tuning for every other controller.
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -17,27 +18,97 @@ from ..analysis.metrics import bandwidth, resonance_peak_db
 from ..analysis.search import brentq
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
-from ..model.gains import AddonGains, CPIDGains, Gains
+from ..model.gains import AddonGains, CPIDGains, FSFmGains, Gains, TorqueFeedbackGains
 from ..model.problem import Problem
 from ..units import TWO_PI
 from .rules import addon_alpha, addon_spec, analytic_gains, base_controller, closed_loop
 
 
-def vallery_gains(problem: Problem) -> CPIDGains:
-    """Vallery-style starting gains for the cascaded PID.
+#: the derived cascaded PID's inner-loop bandwidths, in multiples of max(target, natural frequency), tried in turn
+INNER_MULTIPLES = (1.0, 2.0, 4.0, 8.0, 16.0, 0.5)
+
+
+def cpid_rules(problem: Problem) -> Iterator[tuple[CPIDGains, str]]:
+    """Starting designs for the cascaded PID with no ``[cpid]`` table, best first, each with its words.
 
     Vallery's coefficient limits are taken at their maximum, as in the
-    paper's Table 2 (``K_Ii = 0.5 K_Pi``, ``K_Io = 0.5 K_Po``); ``K_Pi`` scales
-    with the target as in the paper's Table 3 designs (``K_Pi ~ j_m w_BW / 30``,
-    at least ``1.5 j_m``); ``K_Po`` and ``K_Do`` then put the bandwidth on the
-    target and the resonance peak on PD's analytic peak, as the paper tuned its
-    cascaded PID.
+    paper's Table 2 (``K_Ii = 0.5 K_Pi``, ``K_Io = 0.5 K_Po``, ``K_Pi > j_m``).
+
+    1. *Vallery-style* (the paper's rule): ``K_Pi`` scales with the target as
+       in the paper's Table 3 designs (``K_Pi ~ j_m w_BW / 30``, at least
+       ``1.5 j_m``); ``K_Po`` and ``K_Do`` then put the ideal loop's bandwidth
+       on the target and its resonance peak on PD's analytic peak, as the
+       paper tuned its cascaded PID.
+    2. *Derived* (also where no Vallery-style design exists: its inner loop,
+       at ``K_Pi / j_m`` rad/s, is then far slower than the target, 0.7 Hz for
+       a 20 Hz target on a 0.05 kg m^2 motor): the inner velocity PI gets
+       ``m`` times the faster of the target and the natural frequency,
+       ``K_Pi = m j_m max(w_BW, w_n)`` for ``m`` in :data:`INNER_MULTIPLES` in
+       turn (below ``w_n`` the inner loop's damping ``K_Pi / j_m`` is what
+       holds the spring's resonance down); the outer PID starts from the
+       loop's approximation with an ideal inner loop, second order
+       ``w_c^2 = w_n^2 (1 + K_Pi K_Po)`` with ``w_c = w_BW`` above ``w_n``,
+       first order ``k K_Po = w_BW`` below it, and ``K_Po``, ``K_Do`` then put
+       the ideal loop's bandwidth on the target with a resonance peak of *at
+       most* PD's.
+
+    Parameters
+    ----------
+    problem : Problem
+        Designed on its ideal model at its target (``target.bandwidth_hz``, Hz).
+
+    Yields
+    ------
+    (CPIDGains, str)
+        Each design that reaches the target, and where it comes from.
     """
+    plant, w_bw = problem.plant, TWO_PI * problem.target.bandwidth_hz
+    pd_peak = resonance_peak_db(closed_loop("pd", problem).H)
+    at = f"at {problem.target.bandwidth_hz:g} Hz (the problem has no [cpid] gains)"
+    kpi = max(1.5 * plant.inertia, plant.inertia * w_bw / 30.0)
+    # the outer loop alone would give a bandwidth ~ k KPo / (1 + k KDo)
+    x0 = (math.log(w_bw / plant.stiffness * 3.0), math.log(1.0 / plant.stiffness * 10.0))
+    found = _outer_fit(problem, kpi, pd_peak, x0, exact_peak=True)
+    if found is not None:
+        yield found, f"Vallery-style starting gains {at}"
+    w_i = max(w_bw, plant.omega_n)  # the inner loop must also damp the spring's resonance
+    for m in INNER_MULTIPLES:
+        kpi = max(1.5 * plant.inertia, m * plant.inertia * w_i)
+        # w_c = w_BW in the 2nd-order approximation; below w_n, the 1st-order one (k K_Po = w_BW)
+        kpo = max((w_bw**2 / plant.omega_n**2 - 1.0) / kpi, w_bw / plant.stiffness)
+        found = _outer_fit(problem, kpi, pd_peak, (math.log(kpo), math.log(1.0 / plant.stiffness)), exact_peak=False)
+        if found is not None:
+            yield found, (f"a derived cascaded PID {at}: inner velocity PI at {m:g} x {w_i / TWO_PI:.3g} Hz (K_Pi = {found.KPi:.4g}), "
+                          f"outer PID fitted to the bandwidth with at most PD's peak ({pd_peak:.3g} dB), within Vallery's limits")
+
+
+def vallery_gains(problem: Problem) -> CPIDGains:
+    """The first of :func:`cpid_rules` (Vallery-style where it exists, else derived).
+
+    Raises
+    ------
+    UnattainableTargetError
+        No rule reaches the target bandwidth.
+    """
+    for gains, _ in cpid_rules(problem):
+        return gains
+    raise UnattainableTargetError(_no_cpid_words(problem))
+
+
+def _no_cpid_words(problem: Problem) -> str:
+    """Why no cascaded PID rule reaches the target, with the figures."""
+    p = problem.plant
+    return (f"no cascaded PID within Vallery's limits (K_Ii = 0.5 K_Pi, K_Io = 0.5 K_Po, K_Pi > j_m = {p.inertia:g} kg m^2) "
+            f"reaches target.bandwidth_hz = {problem.target.bandwidth_hz:g} on the ideal model (natural frequency "
+            f"{p.omega_n / TWO_PI:.3g} Hz), Vallery-style or with an inner loop of 0.5 to 16 times the faster of the target and the natural frequency; give reference gains in [cpid]")
+
+
+def _outer_fit(problem: Problem, kpi: float, pd_peak: float, x0: tuple[float, float], exact_peak: bool) -> CPIDGains | None:
+    """``K_Po``, ``K_Do`` (log-space least squares from ``x0``) that put the ideal loop's bandwidth on the target
+    and its peak on PD's (``exact_peak``) or at most PD's; None when they do not."""
     from scipy.optimize import least_squares  # loaded when first needed
 
-    plant, w_bw = problem.plant, TWO_PI * problem.target.bandwidth_hz
-    kpi = max(1.5 * plant.inertia, plant.inertia * w_bw / 30.0)
-    pd_peak = resonance_peak_db(closed_loop("pd", problem).H)
+    w_bw = TWO_PI * problem.target.bandwidth_hz
     cpid = get_controller("cpid")
 
     def gains(x: np.ndarray) -> CPIDGains:
@@ -52,17 +123,11 @@ def vallery_gains(problem: Problem) -> CPIDGains:
         if not np.all(cl.H.poles().real < 0):
             return [10.0, 10.0]
         bw = bandwidth(cl.H)
-        return [math.log(bw / w_bw) if math.isfinite(bw) else 10.0, (resonance_peak_db(cl.H) - pd_peak) / 3.0]
+        miss = resonance_peak_db(cl.H) - pd_peak
+        return [math.log(bw / w_bw) if math.isfinite(bw) else 10.0, (miss if exact_peak else max(0.0, miss)) / 3.0]
 
-    # start: the outer loop alone would give a bandwidth ~ k KPo / (1 + k KDo)
-    x0 = np.array([math.log(w_bw / plant.stiffness * 3.0), math.log(1.0 / plant.stiffness * 10.0)])
-    sol = least_squares(resid, x0, method="lm", xtol=1e-12, ftol=1e-12, max_nfev=400)
-    if np.max(np.abs(sol.fun)) > 1e-3:
-        raise UnattainableTargetError(
-            f"no Vallery-style cascaded PID reaches target.bandwidth_hz = {problem.target.bandwidth_hz:g} "
-            f"with PD's resonance peak ({pd_peak:.3g} dB); give reference gains in [cpid]"
-        )
-    return gains(sol.x)
+    sol = least_squares(resid, np.array(x0), method="lm", xtol=1e-12, ftol=1e-12, max_nfev=400)
+    return gains(sol.x) if np.max(np.abs(sol.fun)) <= 1e-3 else None
 
 
 def loop_bandwidth_hz(controller: Controller, problem: Problem, gains: Gains) -> float:
@@ -146,8 +211,32 @@ def reference_design(controller: Controller, problem: Problem, bandwidth_hz: flo
     if key not in _MEMO:
         if len(_MEMO) >= _MEMO_SIZE:
             _MEMO.pop(next(iter(_MEMO)))
-        _MEMO[key] = _reference_design(controller, problem, bandwidth_hz, scenarios)
+        gains, words = _reference_design(controller, problem, bandwidth_hz, scenarios)
+        # an add-on's words are its inner design's, which carry the note already
+        _MEMO[key] = gains, words + ("" if isinstance(controller, Addon) else softening_note(gains, problem))
     return _MEMO[key]
+
+
+def softening_note(gains: Gains, problem: Problem) -> str:
+    """Words for a torque-feedback design with ``K_P < 0`` (empty otherwise): what the negative gain means.
+
+    The FSF and PD rules give ``K_P = w_d^2 / w_n^2 - 1``, negative when the
+    loop's frequency ``w_d`` lies below the plant's natural frequency ``w_n``:
+    the loop then *softens* the spring (the closed loop's stiffness is
+    ``k (1 + K_P) < k``) instead of stiffening it. It is kept: it is the rule's
+    answer at that target, stable and, with the rule's damping, passive; the
+    tuner holds it fixed, since it tunes gains in log-space.
+    """
+    inner = gains
+    while isinstance(inner, AddonGains):
+        inner = inner.inner
+    kp = getattr(inner, "KP", None)
+    if not isinstance(inner, (TorqueFeedbackGains, FSFmGains)) or kp is None or kp >= 0:
+        return ""
+    p = problem.plant
+    return (f"; K_P = {kp:.4g} < 0: the target lies near or below the natural frequency ({p.omega_n / TWO_PI:.3g} Hz), so the "
+            f"torque loop softens the spring (closed-loop stiffness k (1 + K_P) = {p.stiffness * (1 + kp):.4g} of k = "
+            f"{p.stiffness:g} N m/rad) instead of stiffening it")
 
 
 def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: float | None,
@@ -167,14 +256,9 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
                 f"{src}, with alpha = {alpha:g} (the inner {controller.inner.name} is not passive, so no passive alpha exists)",
             )
     base = base_controller(controller)
-    if base.name == "cpid":
-        if problem.cpid is None:
-            problem = replace(problem, cpid=vallery_gains(problem.ideal().with_bandwidth(target)))
-            src = f"Vallery-style starting gains at {target:g} Hz (the problem has no [cpid] gains)"
-        else:
-            src = "the problem's [cpid] reference gains"
-    else:
-        src = _PLAIN
+    if base.name == "cpid" and problem.cpid is None:
+        return _cpid_reference(controller, problem, target)
+    src = "the problem's [cpid] reference gains" if base.name == "cpid" else _PLAIN
     plain = analytic_gains(controller, problem)
     if problem.implementation is None and target == problem.target.bandwidth_hz:
         return plain, src
@@ -212,3 +296,40 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
 
 
 _PLAIN = "the paper's analytic tuning"
+
+
+def _outer_scaled(g: CPIDGains, x: float) -> CPIDGains:
+    """The cascaded PID with its outer PID (K_Po, K_Io, K_Do) scaled by ``x``: the loop gain, inner loop kept."""
+    return replace(g, KPo=g.KPo * x, KIo=g.KIo * x, KDo=g.KDo * x)
+
+
+def _cpid_reference(controller: Controller, problem: Problem, target: float) -> tuple[Gains, str]:
+    """The cascaded PID's reference with no ``[cpid]`` table: the first of :func:`cpid_rules` at ``target`` (Hz)
+    that, on the implementation model, its inner PI or else its outer PID scaled puts on the target without a sag.
+
+    On the ideal model the rule's design has the target already. On the
+    implementation model each rule's design is retargeted (inner PI scaled as
+    the paper's Table 3 does, else the outer PID's loop gain) until the sampled
+    loop's bandwidth is ``target``; a design whose ``|H|`` sags more than
+    :data:`SAG_DB` below 0 dB under ``target / 2`` is taken only if none does not.
+    """
+    rules = cpid_rules(problem.ideal().with_bandwidth(target))
+    first = next(rules, None)
+    if first is None:
+        raise UnattainableTargetError(_no_cpid_words(problem.with_bandwidth(target)))
+    if problem.implementation is None:
+        return first
+    sagging = None
+    for g, words in itertools.chain([first], rules):
+        for scaled, part in ((_inner_scaled, "inner PI (K_Pi, K_Ii)"), (_outer_scaled, "outer PID (K_Po, K_Io, K_Do)")):
+            found = _retarget(lambda x: scaled(g, x), controller, problem, target, 0.05, 20.0)
+            # the first -3 dB crossing jumps where a sag dips under it: Brent then lands on the jump, not the target
+            if found is None or not abs(loop_bandwidth_hz(controller, problem, found[0]) / target - 1) < 1e-4:
+                continue
+            text = f"{words}, with the {part} scaled by {found[1]:.4g}, so that the implemented loop's bandwidth is {target:g} Hz"
+            sag = _sag_db(controller, problem, found[0], target)
+            if sag <= SAG_DB:
+                return found[0], text
+            sagging = sagging or (found[0], f"{text}; but its |H| falls {sag:.2g} dB below 0 dB under {target / 2:g} Hz, so it "
+                                            "misses the bandwidth target itself")
+    return sagging or (first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)")

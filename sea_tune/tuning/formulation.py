@@ -393,6 +393,10 @@ def _torque_budget_design(problem: Problem, controller: Controller, spec: TuneSp
         # window, half to twice the inner loop's, only keeps the loop in range)
         h_ref_gains = AddonGains(inner=ref_gains.inner, alpha=0.0, filter_hz=ref_gains.filter_hz)
         h_ref = closed_loop(controller, problem, h_ref_gains)
+        if _misses_torque_budgets(ref_cl, h_ref, spec.tracking_band_hz, top):
+            # the reference (the start) must meet the default budgets: where its alpha raises the peak or the
+            # tracking error above the inner loop's, the budgets are the reference's own
+            h_ref_gains, h_ref = ref_gains, ref_cl
         h_bw = h_ref.bandwidth_hz()
         if spec.bandwidth_hz is None and math.isfinite(h_bw) and h_bw > 0:
             return h_ref_gains, h_ref, (h_bw * 0.5, min(h_bw * 2.0, top * 0.99))
@@ -403,6 +407,15 @@ def _torque_budget_design(problem: Problem, controller: Controller, spec: TuneSp
         # only the add-on moves, and it leaves H alone: the target is the inner loop's own bandwidth
         return ref_gains, ref_cl, ref_bw
     return ref_gains, ref_cl, target
+
+
+def _misses_torque_budgets(ref_cl: Any, inner_cl: Any, tracking_hz: float, top: float) -> bool:
+    """Whether the reference's peak or tracking error exceeds the inner loop's alone (half the budget's tolerance, on
+    a dense grid up to ``tracking_hz``): then the inner loop's budgets would exclude the reference itself."""
+    if resonance_peak_db_numeric(ref_cl.H, top) > resonance_peak_db_numeric(inner_cl.H, top) + 0.5 * REF_TOL_DB:
+        return True
+    w = TWO_PI * np.geomspace(1e-4 * tracking_hz, tracking_hz, 400)
+    return bool(np.any(np.abs(1 - ref_cl.H(w)) > (1 + 0.5 * REF_RTOL) * np.abs(1 - inner_cl.H(w))))
 
 
 def _bandwidth_window(bw: float | tuple[float, float], rtol: float) -> tuple[float, float, str, float]:
