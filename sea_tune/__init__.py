@@ -45,6 +45,7 @@ _EXPORTS: dict[str, str] = {
     "front": "fronts.run",
     "RobustnessReport": "fronts.robust",
     "robustness": "fronts.robust",
+    "PhysicalLimitError": "errors",
     "ProblemFileError": "errors",
     "SeaTuneError": "errors",
     "UnattainableTargetError": "errors",

@@ -28,5 +28,13 @@ class UnattainableTargetError(SeaTuneError):
     """A target (bandwidth, damping ratio) cannot be met by the requested tuning rule."""
 
 
+class PhysicalLimitError(UnattainableTargetError):
+    """No design of the controller can meet the target on this actuator: a physical limit, named with its figures.
+
+    Found before solving, so the command line reports it as a failed tuning
+    (exit 1, status ``infeasible``), not as a mistake in the input (exit 2).
+    """
+
+
 class OutputError(SeaTuneError):
     """A result file cannot be written: the path is refused, or the operating system failed."""

@@ -148,6 +148,8 @@ def format_front(front: Any) -> str:
         ok = sum(p.certified for p in curve.points)
         nd = len(curve.nondominated())
         out.append(f"{curve.controller}: {ok}/{len(curve.points)} certified, {nd} non-dominated")
+        if curve.why_empty:
+            out.append(f"  {curve.why_empty}")
         rows = [("#", "epsilon", front.x, front.y, "status", "")]
         for i, p in enumerate(curve.points):
             note = "dominated" if p.dominated else ""

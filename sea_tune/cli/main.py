@@ -7,7 +7,9 @@ code  outcome                                                     ``--json`` obj
 ====  ==========================================================  =============================
 0     success (``solve``: a certified, optimal answer)            the result
 1     ``solve`` ended with another status (infeasible, ...);      the result
-      ``pareto``: a point that is not certified
+      ``pareto``: a point that is not certified, or no points;
+      a physical limit found before solving (no design of the    ``{"status": "infeasible", ...}``
+      controller can meet the target)
 2     a user error: bad option, problem file, value or path      ``{"status": "error", ...}``
 130   SIGINT (Ctrl-C)                                             ``{"status": "interrupted", ...}``
 143   SIGTERM                                                     ``{"status": "interrupted", ...}``
@@ -27,7 +29,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from ..errors import SeaTuneError
+from ..errors import PhysicalLimitError, SeaTuneError
 from . import analyze, export, identify, pareto, robust, simulate, solve
 from ._signals import Interrupted, exit_now, signals_handled
 
@@ -81,9 +83,9 @@ def _report(prog: str, kind: str, message: str, as_json: bool, **extra: Any) -> 
     message = " ".join(message.splitlines())
     try:  # a closed pipe must not turn the report of one failure into a traceback of another
         if as_json:
-            status = "interrupted" if kind == "interrupted" else "error"
+            status = kind if kind in ("interrupted", "infeasible") else "error"
             print(json.dumps({"status": status, "message": message, **extra}), flush=True)
-        print(f"{prog}: {kind}: {message}" if kind == "error" else f"{prog}: {message}", file=sys.stderr, flush=True)
+        print(f"{prog}: {kind}: {message}" if kind != "interrupted" else f"{prog}: {message}", file=sys.stderr, flush=True)
     except (OSError, ValueError):
         pass
 
@@ -129,6 +131,9 @@ def _main(argv: list[str]) -> int:
         return EXIT_USER_ERROR
     try:
         return int(args.func(args))
+    except PhysicalLimitError as exc:  # the actuator cannot do it: a failed tuning, not a user error
+        _report(f"sea-tune {args.command}", "infeasible", str(exc), getattr(args, "json", False))
+        return 1
     except SeaTuneError as exc:
         _report(f"sea-tune {args.command}", "error", str(exc), getattr(args, "json", False))
         return EXIT_USER_ERROR

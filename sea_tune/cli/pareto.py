@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 NAME = "pareto"
 HELP = "trade-off fronts (e.g. noise vs impedance) of one or more controllers, every point tuned and certified"
@@ -29,7 +30,7 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Sweep, print and write; exit code 0 when every point is certified, 1 otherwise."""
+    """Sweep, print and write; exit code 0 when every point is certified, 1 otherwise (an empty front too, with its reason)."""
     from .._io import check_writable, write_atomic
     from ..errors import SeaTuneError
     from ..fronts.executors import make_executor
@@ -62,4 +63,7 @@ def run(args: argparse.Namespace) -> int:
     if figure is not None:
         write_atomic(args.plot, figure, "--plot")
     print(text if args.json else format_front(fr))
-    return 0 if all(p.certified for p in fr.points) else 1
+    empty = [f"{c.controller}: {c.why_empty}" for c in fr.curves if c.why_empty]
+    if empty:  # "0/0 certified" is no success: say why on stderr too
+        print(f"sea-tune pareto: empty front: {' '.join(' '.join(empty).splitlines())}", file=sys.stderr)
+    return 0 if fr.points and not empty and all(p.certified for p in fr.points) else 1

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..analysis.metrics import bandwidth, resonance_peak_db
 from ..analysis.search import brentq
-from ..errors import ParameterError, UnattainableTargetError
+from ..errors import ParameterError, PhysicalLimitError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
 from ..model.gains import AddonGains, CPIDGains, FSFmGains, Gains, TorqueFeedbackGains
 from ..model.problem import Problem
@@ -75,7 +75,7 @@ def cpid_rules(problem: Problem) -> Iterator[tuple[CPIDGains, str]]:
     for m in INNER_MULTIPLES:
         kpi = max(1.5 * plant.inertia, m * plant.inertia * w_i)
         # w_c = w_BW in the 2nd-order approximation; below w_n, the 1st-order one (k K_Po = w_BW)
-        kpo = max((w_bw**2 / plant.omega_n**2 - 1.0) / kpi, w_bw / plant.stiffness)
+        kpo = (w_bw**2 / plant.omega_n**2 - 1.0) / kpi if w_bw > 1.05 * plant.omega_n else w_bw / plant.stiffness
         found = _outer_fit(problem, kpi, pd_peak, (math.log(kpo), math.log(1.0 / plant.stiffness)), exact_peak=False)
         if found is not None:
             yield found, (f"a derived cascaded PID {at}: inner velocity PI at {m:g} x {w_i / TWO_PI:.3g} Hz (K_Pi = {found.KPi:.4g}), "
@@ -92,7 +92,7 @@ def vallery_gains(problem: Problem) -> CPIDGains:
     """
     for gains, _ in cpid_rules(problem):
         return gains
-    raise UnattainableTargetError(_no_cpid_words(problem))
+    raise PhysicalLimitError(_no_cpid_words(problem))
 
 
 def _no_cpid_words(problem: Problem) -> str:
@@ -111,8 +111,10 @@ def _outer_fit(problem: Problem, kpi: float, pd_peak: float, x0: tuple[float, fl
     w_bw = TWO_PI * problem.target.bandwidth_hz
     cpid = get_controller("cpid")
 
+    kdo_floor = math.log(1e-6 / problem.plant.stiffness)  # k K_Do = 1e-6: no derivative action, but a gain the tuner can move
+
     def gains(x: np.ndarray) -> CPIDGains:
-        kpo, kdo = math.exp(x[0]), math.exp(x[1])
+        kpo, kdo = math.exp(x[0]), math.exp(max(x[1], kdo_floor))
         return CPIDGains(KPo=kpo, KIo=0.5 * kpo, KDo=kdo, KPi=kpi, KIi=0.5 * kpi)
 
     def resid(x: np.ndarray) -> list[float]:
@@ -257,7 +259,7 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
             )
     base = base_controller(controller)
     if base.name == "cpid" and problem.cpid is None:
-        return _cpid_reference(controller, problem, target)
+        return _cpid_reference(controller, problem, target, scenarios)
     src = "the problem's [cpid] reference gains" if base.name == "cpid" else _PLAIN
     plain = analytic_gains(controller, problem)
     if problem.implementation is None and target == problem.target.bandwidth_hz:
@@ -303,23 +305,27 @@ def _outer_scaled(g: CPIDGains, x: float) -> CPIDGains:
     return replace(g, KPo=g.KPo * x, KIo=g.KIo * x, KDo=g.KDo * x)
 
 
-def _cpid_reference(controller: Controller, problem: Problem, target: float) -> tuple[Gains, str]:
+def _cpid_reference(controller: Controller, problem: Problem, target: float,
+                    scenarios: Sequence[Problem] = ()) -> tuple[Gains, str]:
     """The cascaded PID's reference with no ``[cpid]`` table: the first of :func:`cpid_rules` at ``target`` (Hz)
     that, on the implementation model, its inner PI or else its outer PID scaled puts on the target without a sag.
 
     On the ideal model the rule's design has the target already. On the
     implementation model each rule's design is retargeted (inner PI scaled as
     the paper's Table 3 does, else the outer PID's loop gain) until the sampled
-    loop's bandwidth is ``target``; a design whose ``|H|`` sags more than
-    :data:`SAG_DB` below 0 dB under ``target / 2`` is taken only if none does not.
+    loop's bandwidth is ``target``. The first design that is passive in the
+    problem and every one of ``scenarios`` (float check on the certified band)
+    and does not sag more than :data:`SAG_DB` below 0 dB under ``target / 2``
+    is taken; failing that, one that sags, then one that is not passive, each
+    with words that say so.
     """
     rules = cpid_rules(problem.ideal().with_bandwidth(target))
     first = next(rules, None)
     if first is None:
-        raise UnattainableTargetError(_no_cpid_words(problem.with_bandwidth(target)))
+        raise PhysicalLimitError(_no_cpid_words(problem.with_bandwidth(target)))
     if problem.implementation is None:
         return first
-    sagging = None
+    fallback: list[tuple[int, Gains, str]] = []  # (how bad, gains, words): 1 sags, 2 not passive
     for g, words in itertools.chain([first], rules):
         for scaled, part in ((_inner_scaled, "inner PI (K_Pi, K_Ii)"), (_outer_scaled, "outer PID (K_Po, K_Io, K_Do)")):
             found = _retarget(lambda x: scaled(g, x), controller, problem, target, 0.05, 20.0)
@@ -328,8 +334,24 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float) -> 
                 continue
             text = f"{words}, with the {part} scaled by {found[1]:.4g}, so that the implemented loop's bandwidth is {target:g} Hz"
             sag = _sag_db(controller, problem, found[0], target)
-            if sag <= SAG_DB:
+            if not _looks_passive(controller, [problem, *scenarios], found[0]):
+                fallback.append((2, found[0], f"{text}; but it is not passive in every scenario"))
+            elif sag > SAG_DB:
+                fallback.append((1, found[0], f"{text}; but its |H| falls {sag:.2g} dB below 0 dB under {target / 2:g} Hz, so it "
+                                              "misses the bandwidth target itself"))
+            else:
                 return found[0], text
-            sagging = sagging or (found[0], f"{text}; but its |H| falls {sag:.2g} dB below 0 dB under {target / 2:g} Hz, so it "
-                                            "misses the bandwidth target itself")
-    return sagging or (first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)")
+    if fallback:
+        _, g, text = min(fallback, key=lambda t: t[0])
+        return g, text
+    return first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)"
+
+
+def _looks_passive(controller: Controller, problems: Sequence[Problem], gains: Gains) -> bool:
+    """Stable with ``Re Z >= 0`` on the certified band in every problem (a dense float grid: a choice among
+    candidates, which the tuner then proves or refutes)."""
+    for q in problems:
+        cl = closed_loop(controller, q, gains)
+        if not cl.stable or cl.min_re_z(0.0, q.implementation.passivity_hz)[0] < -1e-12:
+            return False
+    return True

@@ -140,6 +140,22 @@ class Curve:
         """The certified points that no other certified point dominates, by x."""
         return sorted((p for p in self.points if p.certified and not p.dominated), key=lambda p: (p.x, p.y))
 
+    @property
+    def why_empty(self) -> str:
+        """Why the sweep has no points, in words (empty when it has some).
+
+        The range of the swept bound comes from the anchors (and, for a
+        directly bounded metric, the reference design): a sweep is empty when
+        they leave none, most often because the anchors themselves failed.
+        """
+        if self.points:
+            return ""
+        failed = [f"the {a.role.split(':')[-1]} anchor is {a.status}: {a.message}" for a in self.anchors if not a.certified]
+        if failed:
+            return "no points: " + "; ".join(failed)
+        return ("no points: the anchors and the reference design leave no range of the swept bound "
+                "(give FrontSpec.x_range, or check the controller's reference with `sea-tune solve`)")
+
     def to_dict(self, x: str, y: str) -> dict[str, Any]:
         return {"controller": self.controller, "x": x, "y": y, "points": [p.to_dict() for p in self.points],
                 "anchors": [p.to_dict() for p in self.anchors], "references": [r.to_dict() for r in self.references]}

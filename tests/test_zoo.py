@@ -1,0 +1,174 @@
+"""The actuator zoo (``problems/zoo``): reference designs for any actuator, a spec that the reference meets.
+
+Issue 16: every controller gets a reference design with no ``[cpid]`` table,
+the default budgets come from that same reference (so it is a feasible point
+of the default spec, proved by the tuner's own verification), and a target no
+design can meet is said before solving, with its figures. The full zoo x
+controller grid is the acceptance tier (``tests/conftest.py``); the fast tier
+runs a few actuators that span the sizes, rates and target ratios.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+import sea_tune as st
+from sea_tune.errors import PhysicalLimitError
+
+ROOT = Path(__file__).resolve().parent.parent
+ZOO = sorted((ROOT / "problems" / "zoo").glob("*.toml"))
+CONTROLLERS = ("cpid", "pd-dob", "pd", "fsft-af")
+#: one actuator per corner of the zoo: the smallest at half its natural frequency (1 kHz), the issue's ankle SEA
+#: (1.6 x, 1 kHz), and the stiffest at 4 kHz
+FAST = ("finger_haptic", "issue16_ankle", "valkyrie_rotary")
+
+
+def _zoo(name: str) -> Path:
+    return ROOT / "problems" / "zoo" / f"{name}.toml"
+
+
+def test_the_zoo_spans_the_sizes_rates_and_targets_asked_for():
+    """At least 12 actuators: inertia 1e-3 to 5 kg m^2, stiffness 5 to 20,000 N m/rad, targets 0.5 to 4 x f_n,
+    1, 2 and 4 kHz, and no [cpid] table; each cites its source."""
+    probs = [st.load_problem(p) for p in ZOO]
+    assert len(probs) >= 12
+    j = [p.plant.inertia for p in probs]
+    k = [p.plant.stiffness for p in probs]
+    ratio = [p.target.bandwidth_hz / (p.plant.omega_n / (2 * math.pi)) for p in probs]
+    assert min(j) == pytest.approx(1e-3) and max(j) == pytest.approx(5.0)
+    assert min(k) == pytest.approx(5.0) and max(k) == pytest.approx(20000.0)
+    assert min(ratio) == pytest.approx(0.5, abs=0.01) and max(ratio) == pytest.approx(4.0, abs=0.01)
+    assert {p.implementation.sample_hz for p in probs} == {1000.0, 2000.0, 4000.0}
+    assert all(p.cpid is None for p in probs)
+    for path in ZOO:  # the source in the description and in a comment
+        import tomllib
+
+        text = path.read_text()
+        assert len(tomllib.loads(text)["description"]) > 40 and "# Source: " in text and "# Figures: " in text
+
+
+@pytest.mark.parametrize("path", ZOO, ids=lambda p: p.stem)
+def test_every_zoo_file_analyzes(path):
+    from sea_tune.cli.main import main
+
+    assert main(["analyze", "--problem", str(path)]) == 0
+
+
+def _reference_is_feasible(name: str, controller: str) -> None:
+    """The reference design satisfies every constraint of the default spec on the resolved problem (the tuner's own
+    proofs, as :func:`sea_tune.tuning.solve.solve` verifies an answer), or resolve says no design can meet the target."""
+    from sea_tune.tuning.formulation import resolve
+    from sea_tune.tuning.spec import spec_from_problem
+    from sea_tune.tuning.verify import verification
+
+    prob = st.load_problem(_zoo(name))
+    try:
+        r = resolve(prob, st.get_controller(controller), spec_from_problem(prob))
+    except PhysicalLimitError as exc:
+        assert "Hz" in str(exc)  # a physical reason, with figures
+        return
+    checks = verification(r).check_all(r, r.reference_gains)[0]
+    failed = [(c.name, c.slack) for c in checks if not c.ok]
+    assert not failed, f"{name} {controller}: the reference ({r.reference_source}) misses {failed}"
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("name", FAST)
+def test_reference_is_feasible_for_the_default_spec(name, controller):
+    _reference_is_feasible(name, controller)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("name", [p.stem for p in ZOO if p.stem not in FAST])
+def test_reference_is_feasible_for_the_default_spec_on_the_whole_zoo(name, controller):
+    _reference_is_feasible(name, controller)
+
+
+@pytest.mark.parametrize(("name", "controller"), [("issue16_ankle", "cpid"), ("issue16_ankle", "pd-dob"),
+                                                   ("finger_haptic", "pd"), ("valkyrie_rotary", "fsft-af")])
+def test_reduced_zoo_solves_are_optimal(name, controller):
+    """The issue's failures (cpid exited 2, pd-dob was infeasible on the ankle SEA) and two other corners of the
+    zoo: the default solve is optimal (the whole grid is ``benchmarks/bench_zoo.py``)."""
+    res = st.solve(st.load_problem(_zoo(name)), controller)
+    assert res.status == "optimal", res.message
+
+
+def test_cascaded_pid_without_a_table_is_derived_where_vallery_fails():
+    """The ankle SEA: no Vallery-style design reaches 20 Hz (its inner loop would run at 0.7 Hz); a derived one does."""
+    from sea_tune.design.reference import cpid_rules, reference_design
+
+    prob = st.load_problem(_zoo("issue16_ankle"))
+    words = [w for _, w in cpid_rules(prob.ideal())]
+    assert words and not words[0].startswith("Vallery") and "derived" in words[0]
+    gains, src = reference_design(st.get_controller("cpid"), prob)
+    assert "derived cascaded PID" in src and "bandwidth is 20 Hz" in src
+    assert gains.KIi == pytest.approx(0.5 * gains.KPi) and gains.KIo == pytest.approx(0.5 * gains.KPo)  # Vallery's limits
+    assert gains.KPi > prob.plant.inertia
+
+
+def test_negative_kp_says_the_loop_softens_the_spring():
+    """Below the natural frequency the PD rule's K_P = w_d^2 / w_n^2 - 1 < 0: kept, and said what it means."""
+    from sea_tune.design.reference import reference_design
+
+    prob = st.load_problem(_zoo("issue16_ankle"))
+    for name in ("pd", "pd-dob"):
+        gains, src = reference_design(st.get_controller(name), prob)
+        kp = gains.inner.KP if name == "pd-dob" else gains.KP
+        assert kp < 0
+        assert src.count("softens the spring") == 1 and f"{prob.plant.stiffness * (1 + kp):.4g}" in src
+
+
+def test_addon_budgets_come_from_the_reference_itself():
+    """pd-dob on the ankle SEA: the peak budget was the inner loop's alone (0.484 dB), below the reference's own
+    0.97 dB; now it is the reference's, so the start is feasible."""
+    from sea_tune.tuning.formulation import resolve
+    from sea_tune.tuning.spec import spec_from_problem
+
+    prob = st.load_problem(_zoo("issue16_ankle"))
+    r = resolve(prob, st.get_controller("pd-dob"), spec_from_problem(prob))
+    peak = next(c for c in r.constraints if c.name == "resonance_peak")
+    assert 10 * math.log10(peak.c) > 0.9
+    assert r.tracking_gains == r.reference_gains
+
+
+def test_a_physical_limit_exits_1_before_solving(monkeypatch, capsys):
+    """No cascaded PID rule reaches the target: the CLI says why with figures, status infeasible, exit 1 (not 2)."""
+    import json
+
+    from sea_tune.cli.main import main
+    from sea_tune.design import reference
+
+    monkeypatch.setattr(reference, "cpid_rules", lambda problem: iter(()))
+    reference._MEMO.clear()
+    try:
+        code = main(["solve", "--controller", "cpid", "--problem", str(_zoo("issue16_ankle")), "--json"])
+    finally:
+        reference._MEMO.clear()
+    out = json.loads(capsys.readouterr().out)
+    assert code == 1 and out["status"] == "infeasible"
+    assert "natural frequency 12.3 Hz" in out["message"] and "target.bandwidth_hz = 20" in out["message"]
+    with pytest.raises(PhysicalLimitError, match="no cascaded PID"):
+        reference._cpid_reference(st.get_controller("cpid"), replace(st.load_problem(_zoo("issue16_ankle"))), 20.0)
+
+
+def test_an_empty_front_exits_1_with_the_reason(monkeypatch, capsys):
+    """`pareto` with no points printed "0/0 certified" and exited 0; now it exits 1 and says why."""
+    from sea_tune.cli.main import main
+    from sea_tune.fronts import run as front_run
+    from sea_tune.fronts.result import Curve, Front, FrontPoint
+    from sea_tune.status import Status
+
+    anchor = FrontPoint("pd-dob", None, None, Status.INFEASIBLE, math.nan, {}, {}, None, role="anchor:loud",
+                        message="infeasible: resonance peak <= 0.484 dB (the closest design peaks at 0.97 dB)")
+    empty = Front("noise_rms", "impedance_db", (Curve("pd-dob", (), (anchor,)),), "ankle", "implementation")
+    monkeypatch.setattr(front_run, "run_plan", lambda plan, ex, progress: empty)
+    code = main(["pareto", "--controller", "pd-dob", "--problem", str(_zoo("issue16_ankle")), "--points", "2"])
+    cap = capsys.readouterr()
+    assert code == 1
+    assert "0/0 certified" in cap.out and "the loud anchor is infeasible: infeasible: resonance peak" in cap.out
+    assert "empty front" in cap.err and "0.97 dB" in cap.err
+    assert Curve("pd-dob", ()).why_empty.startswith("no points: the anchors and the reference design leave no range")
