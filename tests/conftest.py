@@ -57,6 +57,10 @@ ACCEPTANCE = (
     "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_implementation[7-8]",
     # every corner of a 2 x 2 scenario box, tuned (fast: the default two-delay scenarios of every solve)
     "tests/test_tuner.py::test_scenario_robust_tuning_holds_in_every_corner",
+    # the reference design feasible for the default spec, and `analyze`, on every zoo actuator (fast: the same tests
+    # on three actuators that span the zoo, test_reference_is_feasible_for_the_default_spec, test_every_zoo_file_analyzes)
+    "tests/test_zoo.py::test_reference_is_feasible_for_the_default_spec_on_the_whole_zoo",
+    "tests/test_zoo.py::test_every_zoo_file_analyzes_on_the_whole_zoo",
     # a whole impedance identification written to CSV and read back (fast: tests/test_bench_cli.py's others)
     "tests/test_bench_cli.py::test_log_round_trip_gives_the_same_points",
 )

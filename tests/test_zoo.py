@@ -51,11 +51,20 @@ def test_the_zoo_spans_the_sizes_rates_and_targets_asked_for():
         assert len(tomllib.loads(text)["description"]) > 40 and "# Source: " in text and "# Figures: " in text
 
 
-@pytest.mark.parametrize("path", ZOO, ids=lambda p: p.stem)
-def test_every_zoo_file_analyzes(path):
+def _analyzes(name: str) -> None:
     from sea_tune.cli.main import main
 
-    assert main(["analyze", "--problem", str(path)]) == 0
+    assert main(["analyze", "--problem", str(_zoo(name))]) == 0
+
+
+@pytest.mark.parametrize("name", FAST)
+def test_every_zoo_file_analyzes(name):
+    _analyzes(name)
+
+
+@pytest.mark.parametrize("name", [p.stem for p in ZOO if p.stem not in FAST])
+def test_every_zoo_file_analyzes_on_the_whole_zoo(name):
+    _analyzes(name)
 
 
 def _reference_is_feasible(name: str, controller: str) -> None:
