@@ -1,8 +1,12 @@
 """Reference designs: what a tuned controller must be no worse than.
 
-The reference is the problem's ``[cpid]`` gains for the cascaded PID (or
-Vallery-style starting gains when there are none) and the paper's analytic
-tuning for every other controller.
+The reference is the problem's ``[cpid]`` gains for the cascaded PID (or,
+when there are none, the first design of :func:`cpid_rules` that works on the
+problem's model: Vallery-style, else derived from the motor inertia, the
+target and the natural frequency) and the paper's analytic tuning for every
+other controller (a negative ``K_P`` kept, and said what it means:
+:func:`softening_note`). The tuner's default budgets come from this same
+design, so it is a feasible point of the default spec.
 """
 
 from __future__ import annotations
@@ -188,7 +192,7 @@ def reference_design(controller: Controller, problem: Problem, bandwidth_hz: flo
 
     At the problem's own target on the ideal model this is the paper's
     analytic tuning (the problem's ``[cpid]`` gains for the cascaded PID, or
-    Vallery-style gains without them). For another target ``F``, or on the
+    without them the design of :func:`_cpid_reference`). For another target ``F``, or on the
     implementation model, it is the same design *retargeted* so that the
     loop on the problem's model has bandwidth ``F``: the analytic rule with its
     bandwidth setting moved (as the paper retuned FSFt, FSFm and MRAC on its
