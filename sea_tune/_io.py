@@ -24,14 +24,17 @@ closes.
 from __future__ import annotations
 
 import errno
+import json
 import math
 import os
 import stat
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from ._validate import LIMITS
 from .errors import OutputError, ParameterError
 
 
@@ -58,15 +61,85 @@ _KINDS = {
 }
 
 
-def read_user_text(path: str | Path, what: str, error: type[Exception] = ParameterError) -> str:
-    """The text of a file a user named, or ``error`` with a one-line reason (``what`` names the file's role)."""
+def read_user_bytes(path: str | Path, what: str, error: type[Exception] = ParameterError,
+                    max_bytes: int | None = None) -> bytes:
+    """The bytes of a file a user named, or ``error`` with a one-line reason (``what`` names the file's role).
+
+    With ``max_bytes``, at most that many bytes are read: a larger file, or an
+    endless one (``/dev/zero``, a pipe that never closes its end), is refused
+    naming the limit instead of filling the memory.
+    """
     p = Path(path)
     try:
-        return p.read_text("utf-8")
+        with open(p, "rb") as fh:
+            if max_bytes is None:
+                return fh.read()
+            data = fh.read(max_bytes + 1)
     except FileNotFoundError:
         raise error(f"{what} {p} not found; check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"cannot read {what} {p}: {exc}") from None
+    except (OSError, ValueError) as exc:  # a folder, a permission, a NUL byte in the path
+        raise error(f"cannot read {what} {p}: {os_reason(exc) if isinstance(exc, OSError) else exc}") from None
+    if len(data) > max_bytes:
+        raise error(f"{what} {p} is larger than {max_bytes:,} bytes, the supported input file size "
+                    "(limit 'input_bytes' of sea_tune._validate.LIMITS); give the file itself, not a device or a stream")
+    return data
+
+
+def read_user_text(path: str | Path, what: str, error: type[Exception] = ParameterError,
+                   max_bytes: int | None = None) -> str:
+    """The UTF-8 text of a file a user named (see :func:`read_user_bytes`), or ``error`` with a one-line reason."""
+    data = read_user_bytes(path, what, error, max_bytes)
+    try:  # newlines as text mode reads them (universal newlines)
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {path} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+                    "save it as UTF-8") from None
+
+
+def nesting_depth(doc: Any) -> int:
+    """How deeply dicts and lists nest in ``doc`` (a scalar: 0), counted without recursion."""
+    deepest = 0
+    stack = [(doc, 1)]
+    while stack:
+        x, d = stack.pop()
+        if isinstance(x, dict):
+            x = list(x.values())
+        if isinstance(x, (list, tuple)):
+            deepest = max(deepest, d)
+            stack.extend((y, d + 1) for y in x)
+    return deepest
+
+
+def check_depth(doc: Any, where: str, error: type[Exception] = ParameterError) -> Any:
+    """Return ``doc`` if its tables and lists nest at most ``LIMITS["nesting_depth"]`` deep, else raise ``error``."""
+    top = int(LIMITS["nesting_depth"].high)
+    if nesting_depth(doc) > top:
+        raise error(too_deep_message(where, top))
+    return doc
+
+
+def too_deep_message(where: str, top: int | None = None) -> str:
+    """The message for a document nested deeper than ``top`` levels (default ``LIMITS["nesting_depth"]``)."""
+    top = int(LIMITS["nesting_depth"].high) if top is None else top
+    return (f"{where}: tables and lists nest more than {top} levels deep, the supported nesting depth "
+            "(limit 'nesting_depth' of sea_tune._validate.LIMITS); no sea_tune file needs more")
+
+
+def _parse_int(digits: str) -> int | float:
+    # Python refuses to convert an integer of more than 4300 digits (a ValueError); as a float it is just
+    # too large (inf), which the range checks then name with the key
+    return int(digits) if len(digits) <= 300 else float(digits)
+
+
+def parse_json(text: str, where: str, error: type[Exception] = ParameterError) -> Any:
+    """Parse JSON text from a user's file, or raise ``error``: invalid JSON, too deep (see :func:`check_depth`)."""
+    try:
+        doc = json.loads(text, parse_int=_parse_int)
+    except RecursionError:
+        raise error(too_deep_message(where)) from None
+    except ValueError as exc:  # json.JSONDecodeError is one
+        raise error(f"{where} is not valid JSON: {exc}") from None
+    return check_depth(doc, where, error)
 
 
 def os_reason(exc: OSError) -> str:
@@ -77,14 +150,49 @@ def os_reason(exc: OSError) -> str:
 
 
 def _describe(path: Path, target: Path) -> str:
-    return f"{path} (a symlink to {target})" if path.is_symlink() else str(path)
+    # islink and lexists: False on any OSError; a /proc link to "pipe:[N]" resolves to no real name, so none is shown
+    return f"{path} (a symlink to {target})" if os.path.islink(path) and os.path.lexists(target) else str(path)
+
+
+#: the longest file name (one path component) and whole path, bytes, that POSIX file systems commonly take
+NAME_MAX = 255
+PATH_MAX = 4096
+
+
+def _check_shape(path: str | Path, field: str) -> Path:
+    """The path as a Path if its text can name a file to write, else :class:`OutputError` naming ``field``."""
+    try:
+        text = os.fspath(path)
+    except TypeError as exc:  # not a path at all
+        raise OutputError(f"{field}: {path!r} is not a usable file path ({exc})") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if text == "":
+        raise OutputError(f"{field}: the path is empty; give a file name such as result.json")
+    if "\0" in text:
+        raise OutputError(f"{field}: {text!r} is not a usable file path (it holds a NUL byte)")
+    if text.endswith(("/", os.sep)) or os.path.basename(text) in (".", ".."):
+        raise OutputError(f"{field}: {text} is a directory path; give a file name such as "
+                          f"{text.rstrip('/' + os.sep) or '.'}/result.json")
+    longest = max(os.path.normpath(text).split(os.sep), key=lambda part: len(os.fsencode(part)))
+    if len(os.fsencode(longest)) > NAME_MAX:
+        raise OutputError(f"{field}: a file name of {len(os.fsencode(longest))} bytes is too long "
+                          f"(ENAMETOOLONG: at most {NAME_MAX}); choose a shorter name")
+    if len(os.fsencode(os.path.abspath(text))) >= PATH_MAX:
+        raise OutputError(f"{field}: the path is too long (ENAMETOOLONG: at most {PATH_MAX - 1} bytes); choose a shorter one")
+    return Path(text)
 
 
 def _existing(target: Path, path: Path, field: str) -> os.stat_result | None:
-    """``os.stat`` of the target, None if absent; refuse anything but a regular file."""
+    """``os.stat`` of the path, links followed; None if absent; refuse anything but a regular file.
+
+    The user's path is what is stat'ed, not its ``realpath``: ``/dev/stdout``
+    on a pipe is a link to ``pipe:[N]``, which ``realpath`` turns into a file
+    name that does not exist, while the kernel's own lookup finds the pipe.
+    """
     shown = _describe(path, target)
     try:
-        st = os.stat(target)
+        st = os.stat(path)
     except FileNotFoundError:
         return None
     except OSError as exc:  # a symlink loop, a folder we may not search, ...
@@ -117,13 +225,15 @@ def check_writable(path: str | Path, field: str = "path") -> Path:
     Raises
     ------
     OutputError
-        The path is a folder, FIFO, socket or device, a read-only file, or
-        in a folder that is missing or not writable.
+        The path is empty, ends in a slash, or has a name too long for the
+        file system; it is a folder, FIFO, socket or device (``/dev/stdout``
+        on a pipe included), a read-only file, or in a folder that is
+        missing or not writable.
     """
+    p = _check_shape(path, field)
     try:
-        p = Path(path)
         target = Path(os.path.realpath(p))  # every link in the chain followed; a dangling one names the file to create
-    except (TypeError, ValueError) as exc:  # an embedded NUL byte, a non-path
+    except (TypeError, ValueError) as exc:  # a non-path
         raise OutputError(f"{field}: {path!r} is not a usable file path ({exc})") from None
     st = _existing(target, p, field)
     if st is not None and not os.access(target, os.W_OK):
@@ -136,6 +246,47 @@ def check_writable(path: str | Path, field: str = "path") -> Path:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OutputError(f"{field}: folder {folder} is not writable; choose another path")
     return target
+
+
+def _same_file(a: Path, b: str | Path) -> bool:
+    """Whether ``b`` names the file ``a`` (a resolved path), through any link; False if ``b`` cannot be looked at."""
+    try:
+        if os.path.realpath(b) == str(a):
+            return True
+        return os.path.exists(a) and os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def check_outputs(outputs: Mapping[str, str | Path | None], inputs: Mapping[str, str | Path | None] = {}) -> None:
+    """The pre-flight check of a command's outputs, before any work: each writable, none an input or another output.
+
+    Parameters
+    ----------
+    outputs : mapping
+        Option name (``"--out"``) to the path given, None for an option not
+        given (an empty string is given, and refused).
+    inputs : mapping
+        Option name (``"--problem"``) to the path of a file the command
+        reads, None if not given.
+
+    Raises
+    ------
+    OutputError
+        An output is refused by :func:`check_writable`, or names the same
+        file as an input (after following symlinks) or as another output.
+    """
+    seen: dict[str, Path] = {}
+    for field, path in outputs.items():
+        if path is None:
+            continue
+        target = check_writable(path, field)
+        for other, inp in [*inputs.items(), *seen.items()]:
+            if inp is not None and _same_file(target, inp):
+                role = "input" if other in inputs else "output"
+                raise OutputError(f"{field}: {path} is also the {other} {role} ({inp}); writing it would "
+                                  f"overwrite it, choose another path")
+        seen[field] = target
 
 
 def _create_temp(target: Path) -> tuple[int, Path]:
@@ -199,7 +350,7 @@ def write_atomic(path: str | Path, text: str | bytes, field: str = "path") -> Pa
         untouched.
     """
     target = check_writable(path, field)
-    p = Path(path)
+    p = Path(os.fspath(path))
     data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
     tmp: Path | None = None
     try:
@@ -216,7 +367,8 @@ def write_atomic(path: str | Path, text: str | bytes, field: str = "path") -> Pa
         os.replace(tmp, target)
         tmp = None
     except OSError as exc:
-        raise OutputError(f"{field}: cannot write {_describe(p, target)}: {os_reason(exc)}; nothing was written") from None
+        raise OutputError(f"{field}: cannot write {_describe(p, target)}: {os_reason(exc)}; "
+                          "this file was not written (an old one is unchanged)") from None
     finally:
         if tmp is not None:  # a failure or an interrupt: leave no temporary file behind
             try:

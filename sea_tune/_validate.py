@@ -56,7 +56,38 @@ LIMITS: dict[str, Limit] = {
     # the exact discrete-time tests grow with the delay: 400 samples take 15 s for one PD loop, 1000 three minutes
     "delay_samples": Limit(0, 100, "samples", "loop delay"),
     "response_points": Limit(2, 100000, "", "number of response frequencies"),
+    # sizes the command line sets: each is work (a solve, a plant, a process) multiplied, so bound it
+    "front_points": Limit(2, 1000, "", "number of points per front"),
+    "robust_samples": Limit(0, 10000, "", "number of sampled plants"),
+    "workers": Limit(1, 64, "", "number of worker processes"),
+    "scenario_values": Limit(1, 16, "", "number of values of one tune.scenarios key"),
+    "scenario_corners": Limit(1, 64, "", "number of scenario corners (the product over the keys)"),
+    # the files a user gives (problem, gains): read whole, so bounded in size and in nesting
+    "input_bytes": Limit(0, 1 << 20, "bytes", "input file size"),
+    "nesting_depth": Limit(0, 32, "levels", "nesting depth of tables and lists"),
 }
+
+
+def max_workers() -> int:
+    """The most worker processes ``--workers`` takes: 4 per CPU, at most ``LIMITS["workers"].high``."""
+    import os
+
+    return int(min(LIMITS["workers"].high, 4 * (os.cpu_count() or 1)))
+
+
+def count(field: str, value: Any, limit: str, *, high: float | None = None) -> int:
+    """Return ``value`` as a whole number within ``LIMITS[limit]`` (and at most ``high``), or raise naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ParameterError(f"{field} must be a whole number, got {type(value).__name__} {value!r}")
+    lim = LIMITS[limit]
+    top = lim.high if high is None else min(lim.high, high)
+    if not lim.low <= value <= top:
+        fix = f"give at most {top:g}" if value > top else f"give at least {lim.low:g}"
+        raise ParameterError(
+            f"{field} = {value} is outside the supported {lim.what}, {lim.low:g} to {top:g} "
+            f"(limit {limit!r} of sea_tune._validate.LIMITS); {fix}"
+        )
+    return value
 
 
 def within(field: str, value: float, limit: str) -> float:

@@ -128,7 +128,7 @@ def test_full_disk_is_exit_2_with_path_and_reason(tmp_path, capsys, monkeypatch,
     monkeypatch.setattr(os, "fsync", full)
     code, out, err = cli(capsys, "solve", "--controller", "pd", "--out", str(p), *flag)
     assert code == 2
-    assert err.strip() == f"sea-tune solve: error: --out: cannot write {p}: No space left on device (ENOSPC); nothing was written"
+    assert err.strip() == f"sea-tune solve: error: --out: cannot write {p}: No space left on device (ENOSPC); this file was not written (an old one is unchanged)"
     assert p.read_text() == "old\n" and listing(tmp_path) == ["r.json"]
 
 

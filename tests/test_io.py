@@ -139,7 +139,7 @@ def test_failed_write_names_path_and_reason_and_leaves_old_file(tmp_path, monkey
     p = tmp_path / "r.json"
     p.write_text("old\n")
     monkeypatch.setattr(module, attr, fake)
-    match = rf"^--out: cannot write {p}: {reason}; nothing was written$" if error is OutputError else None
+    match = rf"^--out: cannot write {p}: {reason}; this file was not written \(an old one is unchanged\)$" if error is OutputError else None
     with pytest.raises(error, match=match):
         write_atomic(p, "new\n", "--out")
     monkeypatch.undo()

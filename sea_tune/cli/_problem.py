@@ -6,10 +6,13 @@ from typing import Any
 
 
 def load(path: str | None, *, ideal: bool = False) -> tuple[Any, Any]:
-    """Read and validate a problem file and its ``[tune]`` table, the same way for every command.
+    """Read and validate the whole problem file, ``[tune]`` and ``[bench]`` included, the same way for every command.
 
-    ``analyze`` does not tune, yet a ``[tune]`` table it accepted and
-    ``solve`` rejected would be the same file judged twice. The rules of
+    ``analyze`` does not tune and ``solve`` does not simulate, yet a table one
+    command accepted and another rejected would be the same file judged
+    twice: every command checks every table here, before any work. The
+    scenarios of ``[tune]`` are built too, so that a plant error that takes
+    a scenario's plant out of range is found by every command. The rules of
     ``[tune]`` that depend on the controller being tuned (which gains it can
     free or bound, which sensors it uses) are left to ``solve``, which names
     the controller.
@@ -26,41 +29,131 @@ def load(path: str | None, *, ideal: bool = False) -> tuple[Any, Any]:
     -------
     (Problem, TuneSpec)
     """
+    from ..bench.plant import BenchSettings  # light: the simulator's kernel is imported when a run starts
     from ..model.problem import load_problem
     from ..tuning.spec import spec_from_problem  # light: no solver is imported
 
     prob = load_problem(path)
     spec = spec_from_problem(prob)
+    BenchSettings.from_problem(prob)
+    if spec.scenarios:  # each corner's plant and delay validated as solve builds them
+        from ..tuning.formulation import scenarios_of
+
+        scenarios_of(prob, spec)
     return (prob.ideal() if ideal else prob), spec
 
 
-def read_gains(path: str, controller: Any) -> Any:
-    """The ``--gains FILE.json`` of ``simulate`` and ``export``: a JSON object of gains, or a ``solve`` result.
+def check_sizes(args: Any) -> None:
+    """The sizes a command line sets (``--points``, ``--samples``, ``--workers``), within ``LIMITS``, before any work."""
+    from .._validate import count, max_workers
+
+    for dest, limit in (("points", "front_points"), ("samples", "robust_samples")):
+        if getattr(args, dest, None) is not None:
+            count(f"--{dest}", getattr(args, dest), limit)
+    if getattr(args, "workers", None) is not None:  # a process each: 4 per CPU keeps the machine answering
+        count("--workers", args.workers, "workers", high=max_workers())
+
+
+#: gain names that are frequencies (Hz), and damping ratios, rather than plain gains
+_FREQUENCY_GAINS = ("filter_hz", "inner_filter_hz", "reference_hz")
+_RATIO_GAINS = ("reference_damping",)
+
+
+def load_gains_file(path: str, controller: Any, problem: Any = None) -> Any:
+    """The ``--gains FILE.json`` of ``robust``, ``simulate`` and ``export``, checked as strictly as a problem file.
 
     Parameters
     ----------
     path : str
-        JSON file: ``{name: value}`` (every gain of the controller; MRAC's
-        ``rho``, ``sigma``, ``b_hat`` and ``c_hat`` may be left out), or the
-        document ``sea-tune solve --out`` writes (its ``"gains"`` object).
+        JSON file, at most ``LIMITS["input_bytes"]`` long: ``{name: value}``
+        (every gain of the controller; MRAC's ``rho``, ``sigma``, ``b_hat``
+        and ``c_hat`` may be left out), or the document ``sea-tune solve
+        --out`` writes (its ``"gains"`` object).
     controller : Controller
+        The ``--controller`` the gains are for.
+    problem : Problem, optional
+        With an ``[implementation]``, frequencies must lie below its Nyquist
+        frequency.
+
+    Returns
+    -------
+    Gains
 
     Raises
     ------
     ParameterError
-        Unreadable or invalid JSON, not an object, unknown or missing gains.
-    """
-    import json
+        Unreadable, too large, too deep or invalid JSON; not an object;
+        unknown or missing gains; a solve result of another controller, or
+        one without gains; a value that is not finite, of the wrong sign, out
+        of ``LIMITS`` or, for a filter or reference frequency, at or above
+        the Nyquist frequency.
 
-    from .._io import read_user_text
+    Notes
+    -----
+    A solve result whose status is not ``optimal`` (written with
+    ``--out-always``) is used, with a warning on stderr that its gains are not
+    certified.
+    """
+    from .._io import parse_json, read_user_text
+    from .._validate import LIMITS
     from ..errors import ParameterError
 
-    try:
-        doc = json.loads(read_user_text(path, "gains file"))
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"gains file {path} is not valid JSON: {exc}") from None
-    if isinstance(doc, dict) and isinstance(doc.get("gains"), dict):
-        doc = doc["gains"]  # a sea-tune solve result
+    where = f"gains file {path}"
+    doc = parse_json(read_user_text(path, "gains file", max_bytes=int(LIMITS["input_bytes"].high)), where)
+    if isinstance(doc, dict) and "status" in doc and ("gains" in doc or "name" in doc):
+        doc = _solve_result_gains(doc, where, controller)
     if not isinstance(doc, dict):
-        raise ParameterError(f"gains file {path} must hold a JSON object of gains, e.g. {{\"KP\": 2.7, \"KD\": 0.095}}")
-    return controller.gains_from_dict(doc)
+        raise ParameterError(f"{where} must hold a JSON object of gains, e.g. {{\"KP\": 2.7, \"KD\": 0.095}}")
+    try:
+        gains = controller.gains_from_dict(doc)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+    nyquist = None if problem is None or problem.implementation is None else problem.implementation.nyquist_hz
+    for key, x in gains.as_dict().items():
+        _check_gain(where, key, x, nyquist)
+    return gains
+
+
+#: the name before issue 17; same function
+read_gains = load_gains_file
+
+
+def _solve_result_gains(doc: dict[str, Any], where: str, controller: Any) -> Any:
+    """The gains object of a ``solve --out`` result, after checking its controller and, loudly, its status."""
+    import sys
+
+    from ..errors import ParameterError, UnknownControllerError
+    from ..model.controllers import get_controller
+
+    name = doc.get("name", doc.get("controller"))
+    try:
+        theirs = get_controller(name).name if isinstance(name, str) else None
+    except UnknownControllerError:
+        theirs = None
+    if theirs != controller.name:
+        raise ParameterError(f"{where} is a solve result for controller {name!r}, not {controller.name!r}; "
+                             f"pass --controller {name} or the result of solve --controller {controller.name}")
+    if not isinstance(doc.get("gains"), dict):
+        raise ParameterError(f"{where} is a solve result with status {doc['status']!r} and no gains; "
+                             "solve again, or give a JSON object of gains")
+    if doc["status"] != "optimal":
+        print(f"sea-tune: warning: {where} is a solve result with status {doc['status']!r}, not 'optimal': "
+              "its gains are NOT certified passive (written with --out-always)", file=sys.stderr, flush=True)
+    return doc["gains"]
+
+
+def _check_gain(where: str, key: str, x: float, nyquist: float | None) -> None:
+    """One gain's range: a frequency in ``LIMITS["frequency"]`` and below Nyquist; any other within ``LIMITS["gain"]``."""
+    from .._validate import positive, within
+    from ..errors import ParameterError
+
+    field = f"{where}: {key}"
+    if key in _FREQUENCY_GAINS:
+        positive(field, x, limit="frequency")
+        if nyquist is not None and x >= nyquist:
+            raise ParameterError(f"{field} = {x:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of the "
+                                 "problem's [implementation]; give a frequency below it")
+    elif key in _RATIO_GAINS:
+        positive(field, x, limit="damping_ratio")
+    elif x != 0 and key not in ("alpha", "inner_alpha"):  # alpha is checked in [0, 1] by its type
+        within(f"|{key}| in {where}", abs(x), "gain")

@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
     from ..export.firmware import to_c, to_json
     from ..model.controllers import get_controller
-    from ._problem import load, read_gains
+    from ._problem import load, load_gains_file
 
     if args.out:
         check_writable(args.out, "--out")
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     if prob.implementation is None:
         raise ParameterError("export needs the problem's [implementation] table (sample_hz, delay, filters, leak)")
     ctrl = get_controller(args.controller)
-    gains = read_gains(args.gains, ctrl) if args.gains else analytic_gains(ctrl, prob)
+    gains = load_gains_file(args.gains, ctrl, prob) if args.gains else analytic_gains(ctrl, prob)
     s = BenchSettings.from_problem(prob)
     prog = build_program(ctrl, prob.plant, gains, prob.implementation, adapt=s.adapt, adapt_b=s.adapt_b)
     meta = {"problem": prob.name, "gains": gains.as_dict()}

@@ -19,51 +19,47 @@ or ``sea-tune CMD: interrupted by SIGINT; ...``, and never a traceback.
 
 from __future__ import annotations
 
-import argparse
+# Only the signal handling is imported here: the console script imports this module before it can
+# install any handler, so every import below main()'s ``signals_handled`` is one more moment in which
+# a Ctrl-C would be a traceback and a SIGTERM a silent death.
 import gc
-import json
 import signal
 import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from types import ModuleType
+from typing import Any
 
-from ..errors import SeaTuneError
-from . import analyze, export, identify, pareto, robust, simulate, solve
 from ._signals import Interrupted, exit_now, signals_handled
 
 EXIT_USER_ERROR = 2
-#: The subcommands, in the order ``--help`` lists them. Each module has
+#: The subcommands, in the order ``--help`` lists them: each is the module ``sea_tune.cli.NAME``, with
 #: ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-SUBCOMMANDS = (analyze, solve, pareto, robust, simulate, identify, export)
+COMMANDS = ("analyze", "solve", "pareto", "robust", "simulate", "identify", "export")
+#: Per command, the options naming files it writes and files it reads (argparse ``dest`` names): every
+#: output gets the same pre-flight check before any work (see :func:`sea_tune._io.check_outputs`).
+PATHS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "analyze": ((), ("problem",)),
+    "solve": (("out",), ("problem",)),
+    "pareto": (("out", "plot"), ("problem",)),
+    "robust": (("out",), ("problem", "gains")),
+    "simulate": (("log", "plot"), ("problem", "gains")),
+    "identify": (("plot",), ("log", "problem")),
+    "export": (("out",), ("problem", "gains")),
+}
 
 
-class _UsageError(Exception):
-    """A command-line usage error, raised instead of argparse's exit so that main() reports it."""
+def subcommands() -> tuple[ModuleType, ...]:
+    """The subcommand modules, imported on first use."""
+    import importlib
 
-    def __init__(self, parser: argparse.ArgumentParser, message: str) -> None:
-        super().__init__(message)
-        self.parser = parser
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        raise _UsageError(self, message)
+    return tuple(importlib.import_module(f".{name}", __package__) for name in COMMANDS)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``sea-tune`` argument parser."""
-    p = _Parser(
-        prog="sea-tune",
-        description="Design, tune and compare certified-passive SEA torque controllers.",
-        epilog="Exit codes: 0 success, 1 solve failed (infeasible, not_certified, ...), 2 user error, "
-               "130 SIGINT, 143 SIGTERM. Under --json every outcome prints one JSON object.",
-    )
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in SUBCOMMANDS:
-        sp = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
-        mod.add_arguments(sp)
-        sp.set_defaults(func=mod.run)
-    return p
+def build_parser() -> Any:
+    """The ``sea-tune`` argument parser (an :class:`argparse.ArgumentParser`)."""
+    from ._parser import build_parser as build
+
+    return build(subcommands())
 
 
 def _wants_json(argv: Sequence[str]) -> bool:
@@ -72,12 +68,13 @@ def _wants_json(argv: Sequence[str]) -> bool:
 
 
 def _prog(argv: Sequence[str]) -> str:
-    names = {m.NAME for m in SUBCOMMANDS}
-    return " ".join(["sea-tune"] + [a for a in argv if a in names][:1])
+    return " ".join(["sea-tune"] + [a for a in argv if a in COMMANDS][:1])
 
 
 def _report(prog: str, kind: str, message: str, as_json: bool, **extra: Any) -> None:
     """One line on stderr and, under ``--json``, one object on stdout."""
+    import json
+
     message = " ".join(message.splitlines())
     try:  # a closed pipe must not turn the report of one failure into a traceback of another
         if as_json:
@@ -114,20 +111,40 @@ def console() -> int:
     they return, and objects freed by reference counting are still
     finalised at exit; garbage caught in reference cycles is not collected
     (so nothing the commands rely on may wait for a cycle's finaliser).
+
+    A signal after the command is done, while the interpreter exits, ends
+    the process with its exit code at once (``os._exit``) rather than
+    interrupting the exit.
     """
     code = main()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, lambda signum, frame: exit_now(128 + signum))
     gc.freeze()
     return code
 
 
+def _check_paths(args: Any) -> None:
+    """Every output the command writes, checked before any work (see :data:`PATHS`)."""
+    from .._io import check_outputs
+
+    outputs, inputs = PATHS.get(args.command, ((), ()))
+    flag = lambda dest: "--" + dest.replace("_", "-")  # noqa: E731
+    check_outputs({flag(d): getattr(args, d, None) for d in outputs}, {flag(d): getattr(args, d, None) for d in inputs})
+
+
 def _main(argv: list[str]) -> int:
+    from ..errors import SeaTuneError
+    from ._parser import UsageError
+
     try:
         args = build_parser().parse_args(argv)
-    except _UsageError as exc:
+    except UsageError as exc:
         sys.stderr.write(exc.parser.format_usage())
         _report(exc.parser.prog, "error", str(exc), _wants_json(argv))
         return EXIT_USER_ERROR
     try:
+        _check_paths(args)
         return int(args.func(args))
     except SeaTuneError as exc:
         _report(f"sea-tune {args.command}", "error", str(exc), getattr(args, "json", False))

@@ -30,20 +30,19 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Sweep, print and write; exit code 0 when every point is certified, 1 otherwise."""
-    from .._io import check_writable, write_atomic
-    from ..errors import SeaTuneError
+    from .._io import write_atomic
+    from ..errors import OutputError, SeaTuneError
     from ..fronts.executors import make_executor
     from ..fronts.plan import preflight
     from ..fronts.run import run_plan
     from ..fronts.spec import FrontSpec
     from ._format import format_front
-    from ._problem import load
+    from ._problem import check_sizes, load
     from ._progress import progress_bar
     from ._signals import run_interruptibly
 
-    for path, field in ((args.out, "--out"), (args.plot, "--plot")):
-        if path:  # fail before the sweep, not after it
-            check_writable(path, field)
+    # the paths themselves were checked by main before any work (cli.main.PATHS)
+    check_sizes(args)
     if args.plot and not args.plot.lower().endswith((".png", ".svg")):
         raise SeaTuneError(f"--plot: {args.plot} must end in .png or .svg")
     prob, spec = load(args.problem, ideal=args.ideal)
@@ -60,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         write_atomic(args.out, text + "\n", "--out")
     if figure is not None:
-        write_atomic(args.plot, figure, "--plot")
+        try:
+            write_atomic(args.plot, figure, "--plot")
+        except OutputError as exc:
+            raise OutputError(f"{exc} (--out {args.out} was written)" if args.out else str(exc)) from None
     print(text if args.json else format_front(fr))
     return 0 if all(p.certified for p in fr.points) else 1

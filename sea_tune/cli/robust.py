@@ -30,23 +30,21 @@ def run(args: argparse.Namespace) -> int:
     """Analyse and print; exit code 0 when every plant is stable and passive, else 1."""
     import math
 
-    from .._io import check_writable
     from ..errors import SeaTuneError
     from ..fronts.executors import make_executor
     from ..fronts.robust import robustness
     from ..model.controllers import get_controller
     from ._format import format_robustness
-    from ._problem import load, read_gains
+    from ._problem import check_sizes, load, load_gains_file
     from ._signals import run_interruptibly
     from ._progress import progress_bar
 
-    if args.out:
-        check_writable(args.out, "--out")
+    check_sizes(args)  # the paths themselves were checked by main before any work (cli.main.PATHS)
     if not (math.isfinite(args.error_pct) and 0 < args.error_pct < 100):
         raise SeaTuneError(f"--error-pct must be a percentage between 0 and 100, got {args.error_pct!r}")
     prob, _ = load(args.problem, ideal=args.ideal)
     ctrl = get_controller(args.controller)
-    gains = read_gains(args.gains, ctrl) if args.gains else None
+    gains = load_gains_file(args.gains, ctrl, prob) if args.gains else None
     errors = {k: args.error_pct / 100.0 for k in (args.vary or ("inertia", "stiffness"))}
     robustness(prob, ctrl.name, gains, errors, samples=0, corners=False)  # bad input raises here, on the nominal plant only
     progress = None if args.json else progress_bar(f"sea-tune robust {ctrl.name}", unit="plants", delay_s=1.0)

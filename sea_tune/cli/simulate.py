@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from .._io import check_writable
     from ..bench.experiments import simulate
     from ..model.controllers import get_controller
-    from ._problem import load, read_gains
+    from ._problem import load, load_gains_file
     from ._progress import progress_bar
 
     for path, field in ((args.log, "--log"), (args.plot, "--plot")):
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
             check_writable(path, field)
     prob, _ = load(args.problem)
     ctrl = get_controller(args.controller)
-    gains = read_gains(args.gains, ctrl) if args.gains else None
+    gains = load_gains_file(args.gains, ctrl, prob) if args.gains else None
     progress = None if args.json else progress_bar(f"{args.experiment} {args.controller}")
     sim = simulate(args.experiment, ctrl, prob, gains=gains, linear=args.linear, seed=args.seed, progress=progress)
     if args.log:

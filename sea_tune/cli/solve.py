@@ -36,7 +36,6 @@ def run(args: argparse.Namespace) -> int:
     """Solve and print; exit code 0 only for a certified answer."""
     from dataclasses import replace
 
-    from .._io import check_writable
     from .._validate import within
     from ..errors import SeaTuneError
     from ..tuning.solve import solve
@@ -46,8 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out_always and not args.out:
         raise SeaTuneError("--out-always needs --out FILE")
-    if args.out:  # fail before the solve, not after it
-        check_writable(args.out, "--out")
+    # --out itself was checked by main before any work (cli.main.PATHS)
     prob, spec = load(args.problem, ideal=args.ideal)
     if args.method is not None:
         spec = replace(spec, method=args.method)

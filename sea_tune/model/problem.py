@@ -8,6 +8,7 @@ inside the package so that it works from any directory after ``pip install``.
 from __future__ import annotations
 
 import re
+import sys
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import _validate as v
+from .._io import check_depth, read_user_bytes, too_deep_message
 from ..errors import ParameterError, ProblemFileError, SeaTuneError
 from ..units import TWO_PI
 from .gains import CPIDGains
@@ -264,24 +266,38 @@ def load_problem(path: str | Path | None = None) -> Problem:
         text = resources.files("sea_tune.problems").joinpath(DEFAULT_PROBLEM).read_text("utf-8")
         where = f"built-in {DEFAULT_PROBLEM}"
     else:
-        p = Path(path)
-        where = str(p)
-        try:
-            text = p.read_text("utf-8-sig")  # a UTF-8 byte-order mark, as some editors write, is dropped
-        except FileNotFoundError:
-            raise ProblemFileError(f"problem file {where} not found; check the path") from None
-        except UnicodeDecodeError as exc:
-            raise ProblemFileError(
-                f"problem file {where} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
-                "save it as UTF-8"
-            ) from None
-        except (OSError, ValueError) as exc:  # a folder, a permission, a NUL byte in the path
-            raise ProblemFileError(f"cannot read problem file {where!r}: {getattr(exc, 'strerror', None) or exc}") from None
+        where = str(path)
+        text = _read_problem_text(path)
+    doc = _parse_toml(text, where)
+    return problem_from_dict(doc, where)
+
+
+def _read_problem_text(path: str | Path) -> str:
+    """A problem file's text, at most ``LIMITS["input_bytes"]`` long; a UTF-8 byte-order mark is dropped."""
+    data = read_user_bytes(path, "problem file", ProblemFileError, int(v.LIMITS["input_bytes"].high))
+    try:
+        return data.decode("utf-8-sig")  # a UTF-8 byte-order mark, as some editors write, is dropped
+    except UnicodeDecodeError as exc:
+        raise ProblemFileError(
+            f"problem file {path} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+            "save it as UTF-8"
+        ) from None
+
+
+def _parse_toml(text: str, where: str) -> dict[str, Any]:
+    """The TOML document, nested at most ``LIMITS["nesting_depth"]`` deep; any failure is one ProblemFileError."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{where} is not valid TOML: {exc}{_quote_line(text, str(exc))}") from None
-    return problem_from_dict(doc, where)
+    except RecursionError:  # arrays or inline tables nested about a thousand deep
+        raise ProblemFileError(too_deep_message(where)) from None
+    except ValueError:  # an integer of more than 4300 digits, which Python will not convert
+        raise ProblemFileError(
+            f"{where}: an integer has more than {sys.get_int_max_str_digits()} digits; no quantity needs one "
+            "(write a float such as 1e300 if you mean a huge number)"
+        ) from None
+    return check_depth(doc, where, ProblemFileError)
 
 
 def _quote_line(text: str, message: str) -> str:

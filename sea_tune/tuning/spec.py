@@ -11,6 +11,7 @@ none) and the paper's analytic tuning for every other controller.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -42,6 +43,7 @@ def _scenarios(table: Any) -> dict[str, tuple[float, ...]]:
             vals = [vals]
         if not isinstance(vals, (list, tuple)) or not vals:
             raise ParameterError(f"tune.scenarios.{key} must be a non-empty list, got {vals!r}")
+        v.count(f"the number of tune.scenarios.{key} values", len(vals), "scenario_values")
         if key == "delay_samples":
             if not all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= MAX_SCENARIO_DELAY for x in vals):
                 raise ParameterError(f"tune.scenarios.delay_samples must list whole numbers of samples from 0 to "
@@ -52,6 +54,10 @@ def _scenarios(table: Any) -> dict[str, tuple[float, ...]]:
             if any(e <= -1 for e in errs):
                 raise ParameterError(f"tune.scenarios.{key} lists relative errors; each must be above -1 (-100 %), got {list(vals)!r}")
             out[key] = errs
+    # every corner is a whole loop more in each solve; the nominal value (0, or the problem's delay) is a corner value too
+    corners = math.prod(len(set(x) | {0.0}) if k != "delay_samples" else len(set(x)) + 1 for k, x in out.items())
+    v.count("the number of tune.scenarios corners (values per key, the nominal one included, multiplied)", corners,
+            "scenario_corners")
     return out
 
 
