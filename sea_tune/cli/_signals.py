@@ -33,12 +33,17 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
 
-T = TypeVar("T")
+# This module is imported before the handlers are in (see cli.main), so it imports only what is
+# already loaded at start-up: threading and typing (4 to 8 ms each) wait until they are needed.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    import threading
+    from collections.abc import Callable, Iterator
+    from typing import Any, TypeVar
+
+    T = TypeVar("T")
 
 #: the signals that stop a command
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -84,13 +89,14 @@ def signals_handled() -> Iterator[None]:
     Outside the main thread (an embedding application's worker) there is
     nothing to install and the block runs as it is.
     """
-    if threading.current_thread() is not threading.main_thread():
+    old = {s: signal.getsignal(s) for s in SIGNALS}
+    try:
+        for s, h in old.items():
+            if h != signal.SIG_IGN:  # respect a signal ignored by whoever started us
+                signal.signal(s, _raise)
+    except ValueError:  # not the main thread (an embedding application's worker): nothing to install
         yield
         return
-    old = {s: signal.getsignal(s) for s in SIGNALS}
-    for s, h in old.items():
-        if h != signal.SIG_IGN:  # respect a signal ignored by whoever started us
-            signal.signal(s, _raise)
     try:
         yield
     finally:
@@ -106,6 +112,8 @@ def run_interruptibly(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> T:
     still-running worker (a daemon thread) as its ``abandoned`` attribute,
     for the caller to end the process with :func:`exit_now`.
     """
+    import threading
+
     box: dict[str, Any] = {}
     done = threading.Event()
 

@@ -25,11 +25,14 @@ from __future__ import annotations
 import gc
 import signal
 import sys
-from collections.abc import Sequence
-from types import ModuleType
-from typing import Any
 
 from ._signals import Interrupted, exit_now, signals_handled
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from types import ModuleType
+    from typing import Any
 
 EXIT_USER_ERROR = 2
 #: The subcommands, in the order ``--help`` lists them: each is the module ``sea_tune.cli.NAME``, with
@@ -115,13 +118,24 @@ def console() -> int:
     A signal after the command is done, while the interpreter exits, ends
     the process with its exit code at once (``os._exit``) rather than
     interrupting the exit.
+
+    An interrupt ends the process with ``os._exit``, so a process pool's
+    semaphores are never released by their finalisers; multiprocessing's
+    resource tracker (a process of its own, which inherits ``-W`` options)
+    then unlinks them, as it should, and would add a two-line warning to the
+    one line an interrupt promises: that warning is switched off for it.
     """
+    sys.warnoptions.append(_QUIET_TRACKER)  # read when the tracker (or a worker) is spawned, never in this process
     code = main()
     for s in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, lambda signum, frame: exit_now(128 + signum))
     gc.freeze()
     return code
+
+
+#: the -W option that silences the resource tracker's "leaked semaphore objects" warning (see console)
+_QUIET_TRACKER = "ignore:resource_tracker:UserWarning:multiprocessing.resource_tracker"
 
 
 def _check_paths(args: Any) -> None:
