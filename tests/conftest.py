@@ -20,6 +20,8 @@ def umask():
 #: fast tier (the README's test command, ``-m "not acceptance"``) leaves out. Listed here, in one place, by node
 #: id prefix, so the tiers are visible at a glance; each has a shorter sibling in the fast tier named beside it.
 ACCEPTANCE = (
+    # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
+    "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,
     # test_executors_agree_bit_for_bit, test_implementation_model_front)
     "tests/test_fronts.py::test_implementation_model_fronts_are_certified_and_nondominated",

@@ -10,6 +10,7 @@ signal and asserts: the process ends within 1 s of it with 130 (SIGINT) or
 
 from __future__ import annotations
 
+import math
 import signal
 import subprocess
 import sys
@@ -138,3 +139,69 @@ def test_worker_result_and_errors_reach_the_caller():
         raise ParameterError("tune.free is empty")
     with pytest.raises(ParameterError, match="tune.free is empty"):
         run_interruptibly(bad)
+
+
+# ------------------------------------------------------------------ issue 17, item 16: start-up and pools
+
+
+def test_the_console_module_loads_almost_nothing_before_its_handlers():
+    """The console script imports ``sea_tune.cli.main`` before it can install a handler: keep that import tiny."""
+    code = ("import sys; before = set(sys.modules); import sea_tune.cli.main; "
+            "print(' '.join(sorted(set(sys.modules) - before)))")
+    new = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    heavy = {"argparse", "json", "threading", "typing", "numpy", "sea_tune.errors", "sea_tune.cli.solve"}
+    assert not heavy & set(new), sorted(heavy & set(new))
+    assert all(m.startswith("sea_tune") or m in ("gc", "signal", "contextlib") for m in new), new
+
+
+def _interpreter_start_s() -> float:
+    """Wall time of a bare ``python -c pass`` (the best of 3): before it, no program can have handlers in."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        best = min(best, time.monotonic() - t0)
+    return best
+
+
+def _startup_outcomes(delays_ms: list[int], runs: int) -> list[str]:
+    """Send each signal ``delays_ms`` after spawning the console script; the outcomes that break the promise."""
+    script = Path(sys.executable).with_name("sea-tune")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "sea_tune.cli"]
+    floor_ms = 1000 * 1.5 * _interpreter_start_s() + 10
+    bad = []
+    for sig in CODES:
+        for ms in delays_ms:
+            for _ in range(runs):
+                p = subprocess.Popen([*cmd, "solve", "--controller", "cpid"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True, preexec_fn=default_signals)
+                time.sleep(ms / 1000)
+                p.send_signal(sig)
+                _, err = p.communicate(timeout=60)
+                lines = err.strip().splitlines()
+                if p.returncode in (CODES[sig], 0, 1) and "Traceback" not in err and len(lines) <= 1:
+                    continue
+                # the interpreter's own start-up (site, .pth files), before any sea_tune code: no program can help it
+                ours = "sea_tune" in err or "sea-tune" in err
+                if "Traceback" in err and not ours:
+                    continue
+                if p.returncode == -sig and not err and ms < floor_ms:
+                    continue
+                bad.append(f"{signal.Signals(sig).name} at {ms} ms: exit {p.returncode}, {len(lines)} line(s): {lines[-1:]}")
+    return bad
+
+
+def test_a_signal_during_start_up_is_an_interrupt():
+    assert _startup_outcomes(list(range(0, 101, 20)), runs=1) == []
+
+
+def test_a_signal_during_start_up_is_an_interrupt_every_10_ms():
+    assert _startup_outcomes(list(range(0, 101, 10)), runs=3) == []
+
+
+def test_interrupting_a_process_pool_prints_one_line(tmp_path):
+    """The resource tracker's "leaked semaphore objects" warning (two lines) no longer follows the interrupt."""
+    cmd = [sys.executable, "-m", "sea_tune.cli", "pareto", "--controller", "pd", "--points", "6", "--workers", "2"]
+    r, took = interrupt(cmd, tmp_path, signal.SIGINT, after_s=5.0)
+    assert r.returncode == 130, r.stderr
+    assert r.stderr.splitlines() == ["sea-tune pareto: interrupted by SIGINT; stopped without writing any file"]

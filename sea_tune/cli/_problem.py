@@ -44,10 +44,10 @@ def load(path: str | None, *, ideal: bool = False) -> tuple[Any, Any]:
 
 
 def check_sizes(args: Any) -> None:
-    """The sizes a command line sets (``--points``, ``--samples``, ``--workers``), within ``LIMITS``, before any work."""
+    """The sizes a command line sets (``--points``, ``--samples``, ``--response``, ``--workers``), within ``LIMITS``."""
     from .._validate import count, max_workers
 
-    for dest, limit in (("points", "front_points"), ("samples", "robust_samples")):
+    for dest, limit in (("points", "front_points"), ("samples", "robust_samples"), ("response", "response_points")):
         if getattr(args, dest, None) is not None:
             count(f"--{dest}", getattr(args, dest), limit)
     if getattr(args, "workers", None) is not None:  # a process each: 4 per CPU keeps the machine answering

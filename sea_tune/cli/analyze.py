@@ -28,8 +28,9 @@ def run(args: argparse.Namespace) -> int:
     from ..design.analyze import analyze
     from ..errors import SeaTuneError
     from ._format import format_model, format_reports
-    from ._problem import load
+    from ._problem import check_sizes, load
 
+    check_sizes(args)
     if args.response is not None and not args.json:
         raise SeaTuneError("--response adds H and Z to the JSON report, which the table does not show: add --json")
     prob, _ = load(args.problem)  # the [tune] table too: every command judges the file alike
