@@ -182,7 +182,7 @@ def _startup_outcomes(delays_ms: list[int], runs: int) -> list[str]:
                 if p.returncode in (CODES[sig], 0, 1) and "Traceback" not in err and len(lines) <= 1:
                     continue
                 # the interpreter's own start-up (site, .pth files), before any sea_tune code: no program can help it
-                ours = "sea_tune" in err or "sea-tune" in err
+                ours = f'File "{ROOT / "sea_tune"}' in err
                 if "Traceback" in err and not ours:
                     continue
                 if p.returncode == -sig and not err and ms < floor_ms:

@@ -75,7 +75,22 @@ class Interrupted(BaseException):
         super().__init__(f"interrupted by {self.name}")
 
 
+#: the signals received by :func:`_raise`, in order (the first one is the one reported)
+_received: list[int] = []
+
+
+def received() -> Interrupted | None:
+    """The interrupt of the first signal received, if any, for an exception that is no longer :class:`Interrupted`.
+
+    A library may turn the exception raised by the handler into its own: an
+    interrupted ``import numpy`` raises ``ImportError`` ("PyCapsule_Import
+    could not import module datetime"). The signal still ends the command.
+    """
+    return Interrupted(_received[0]) if _received else None
+
+
 def _raise(signum: int, frame: Any) -> None:
+    _received.append(signum)
     for s in SIGNALS:  # the first signal wins: no second exception in the middle of the clean-up
         if signal.getsignal(s) is _raise:
             signal.signal(s, signal.SIG_IGN)

@@ -26,7 +26,7 @@ import gc
 import signal
 import sys
 
-from ._signals import Interrupted, exit_now, signals_handled
+from ._signals import Interrupted, exit_now, received, signals_handled
 
 TYPE_CHECKING = False
 if TYPE_CHECKING:
@@ -97,11 +97,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _main(argv)
         except (Interrupted, KeyboardInterrupt) as exc:
             stop = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)  # before our handler was in
-            _report(_prog(argv), "interrupted", f"{stop}; stopped without writing any file", _wants_json(argv),
-                    signal=stop.name)
-            if stop.abandoned is not None:
-                exit_now(stop.exit_code)  # the solver thread cannot be stopped, only left behind
-            return stop.exit_code
+            return _interrupted(argv, stop)
+        except BaseException:
+            stop = received()  # our Interrupted, turned into another exception by the code it interrupted
+            if stop is None:
+                raise
+            return _interrupted(argv, stop)
+
+
+def _interrupted(argv: Sequence[str], stop: Interrupted) -> int:
+    """Report an interrupt in one line (and one JSON object) and return its exit code, or end the process."""
+    _report(_prog(argv), "interrupted", f"{stop}; stopped without writing any file", _wants_json(argv),
+            signal=stop.name)
+    if stop.abandoned is not None:
+        exit_now(stop.exit_code)  # the solver thread cannot be stopped, only left behind
+    return stop.exit_code
 
 
 def console() -> int:
