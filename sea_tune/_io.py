@@ -171,7 +171,7 @@ def _check_shape(path: str | Path, field: str) -> Path:
         raise OutputError(f"{field}: the path is empty; give a file name such as result.json")
     if "\0" in text:
         raise OutputError(f"{field}: {text!r} is not a usable file path (it holds a NUL byte)")
-    if text.endswith(("/", os.sep)) or os.path.basename(text) in (".", ".."):
+    if text.endswith(("/", os.sep)):  # "." and ".." name folders, which the kind check refuses as such
         raise OutputError(f"{field}: {text} is a directory path; give a file name such as "
                           f"{text.rstrip('/' + os.sep) or '.'}/result.json")
     longest = max(os.path.normpath(text).split(os.sep), key=lambda part: len(os.fsencode(part)))

@@ -100,7 +100,7 @@ def load_gains_file(path: str, controller: Any, problem: Any = None) -> Any:
 
     where = f"gains file {path}"
     doc = parse_json(read_user_text(path, "gains file", max_bytes=int(LIMITS["input_bytes"].high)), where)
-    if isinstance(doc, dict) and "status" in doc and ("gains" in doc or "name" in doc):
+    if isinstance(doc, dict) and ("gains" in doc or "status" in doc):  # a solve result, or {"gains": {...}}
         doc = _solve_result_gains(doc, where, controller)
     if not isinstance(doc, dict):
         raise ParameterError(f"{where} must hold a JSON object of gains, e.g. {{\"KP\": 2.7, \"KD\": 0.095}}")
@@ -130,13 +130,13 @@ def _solve_result_gains(doc: dict[str, Any], where: str, controller: Any) -> Any
         theirs = get_controller(name).name if isinstance(name, str) else None
     except UnknownControllerError:
         theirs = None
-    if theirs != controller.name:
+    if name is not None and theirs != controller.name:
         raise ParameterError(f"{where} is a solve result for controller {name!r}, not {controller.name!r}; "
                              f"pass --controller {name} or the result of solve --controller {controller.name}")
     if not isinstance(doc.get("gains"), dict):
-        raise ParameterError(f"{where} is a solve result with status {doc['status']!r} and no gains; "
+        raise ParameterError(f"{where} is a solve result with status {doc.get('status')!r} and no gains; "
                              "solve again, or give a JSON object of gains")
-    if doc["status"] != "optimal":
+    if doc.get("status", "optimal") != "optimal":
         print(f"sea-tune: warning: {where} is a solve result with status {doc['status']!r}, not 'optimal': "
               "its gains are NOT certified passive (written with --out-always)", file=sys.stderr, flush=True)
     return doc["gains"]
