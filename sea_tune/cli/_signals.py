@@ -33,12 +33,17 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
 
-T = TypeVar("T")
+# This module is imported before the handlers are in (see cli.main), so it imports only what is
+# already loaded at start-up: threading and typing (4 to 8 ms each) wait until they are needed.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    import threading
+    from collections.abc import Callable, Iterator
+    from typing import Any, TypeVar
+
+    T = TypeVar("T")
 
 #: the signals that stop a command
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -70,7 +75,22 @@ class Interrupted(BaseException):
         super().__init__(f"interrupted by {self.name}")
 
 
+#: the signals received by :func:`_raise`, in order (the first one is the one reported)
+_received: list[int] = []
+
+
+def received() -> Interrupted | None:
+    """The interrupt of the first signal received, if any, for an exception that is no longer :class:`Interrupted`.
+
+    A library may turn the exception raised by the handler into its own: an
+    interrupted ``import numpy`` raises ``ImportError`` ("PyCapsule_Import
+    could not import module datetime"). The signal still ends the command.
+    """
+    return Interrupted(_received[0]) if _received else None
+
+
 def _raise(signum: int, frame: Any) -> None:
+    _received.append(signum)
     for s in SIGNALS:  # the first signal wins: no second exception in the middle of the clean-up
         if signal.getsignal(s) is _raise:
             signal.signal(s, signal.SIG_IGN)
@@ -84,13 +104,14 @@ def signals_handled() -> Iterator[None]:
     Outside the main thread (an embedding application's worker) there is
     nothing to install and the block runs as it is.
     """
-    if threading.current_thread() is not threading.main_thread():
+    old = {s: signal.getsignal(s) for s in SIGNALS}
+    try:
+        for s, h in old.items():
+            if h != signal.SIG_IGN:  # respect a signal ignored by whoever started us
+                signal.signal(s, _raise)
+    except ValueError:  # not the main thread (an embedding application's worker): nothing to install
         yield
         return
-    old = {s: signal.getsignal(s) for s in SIGNALS}
-    for s, h in old.items():
-        if h != signal.SIG_IGN:  # respect a signal ignored by whoever started us
-            signal.signal(s, _raise)
     try:
         yield
     finally:
@@ -106,6 +127,8 @@ def run_interruptibly(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> T:
     still-running worker (a daemon thread) as its ``abandoned`` attribute,
     for the caller to end the process with :func:`exit_now`.
     """
+    import threading
+
     box: dict[str, Any] = {}
     done = threading.Event()
 

@@ -33,8 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from ..export.api import export_controller
     from ..export.firmware import check_prefix, prefix_for
     from ..model.controllers import get_controller
-    from ..model.gains_file import read_gains_file
-    from ._problem import load
+    from ._problem import load, read_gains_file
 
     if args.out is not None:
         check_writable(args.out, "--out")
@@ -45,8 +44,7 @@ def run(args: argparse.Namespace) -> int:
     ctrl = get_controller(args.controller)
     status = None
     if args.gains:
-        gf = read_gains_file(args.gains, ctrl, prob.implementation)
-        gains, status = gf.gains, gf.solve_status
+        gains, status = read_gains_file(args.gains, ctrl, prob)
     else:
         from ..design.rules import analytic_gains
 

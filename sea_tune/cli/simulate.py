@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.experiments import BenchDiverged, simulate
     from ..errors import SeaTuneError
     from ..model.controllers import get_controller
-    from ._problem import load, read_gains
+    from ._problem import load, load_gains_file
     from ._progress import progress_bar
 
     for path, field in ((args.log, "--log"), (args.plot, "--plot")):
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise SeaTuneError(f"--log-every must be a whole number >= 1, got {args.log_every}")
     prob, _ = load(args.problem)
     ctrl = get_controller(args.controller)
-    gains = read_gains(args.gains, ctrl) if args.gains else None
+    gains = load_gains_file(args.gains, ctrl, prob) if args.gains else None
     progress = None if args.json else progress_bar(f"{args.experiment} {args.controller}")
     try:
         sim = simulate(args.experiment, ctrl, prob, gains=gains, linear=args.linear, seed=args.seed, progress=progress)
