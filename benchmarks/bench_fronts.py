@@ -30,11 +30,11 @@ import sys
 import time
 from typing import Any
 
+import bench_tuner  # its machine() record, shared by the benchmarks
+
 import sea_tune as st
 from sea_tune.fronts.executors import make_executor
 from sea_tune.tuning.spec import TuneSpec
-
-import bench_tuner  # its machine() record, shared by the benchmarks
 
 POINTS = 20
 

@@ -15,8 +15,8 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from bench_tuner import machine

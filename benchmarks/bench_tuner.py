@@ -31,12 +31,12 @@ import casadi as ca
 import numpy as np
 
 import sea_tune
-from sea_tune.tuning.constraints import x_polys
-from sea_tune.model.controllers import closed_loop_polys
 from sea_tune.exact.poly import peval
-from sea_tune.tuning.spec import TuneSpec
+from sea_tune.model.controllers import closed_loop_polys
+from sea_tune.tuning.constraints import x_polys
 from sea_tune.tuning.formulation import gains_at, objective_value, resolve
 from sea_tune.tuning.solve import solve
+from sea_tune.tuning.spec import TuneSpec
 from sea_tune.tuning.verify import check_all
 
 

@@ -6,6 +6,7 @@ so that the README states exactly what those runs measured.
 """
 
 import json
+
 d = json.load(open('benchmarks/bench_certificate.json'))
 s = d['summary']; m = d['machine']
 lines = ["| case | order of Z | certificate | ispassive (cvxopt status, iterations) | agree | certificate ms | verdict-only ms | ispassive(ss) ms | ratio | ratio, verdict-only |",

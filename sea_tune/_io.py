@@ -28,8 +28,8 @@ import json
 import math
 import os
 import stat
-from pathlib import Path
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np

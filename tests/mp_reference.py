@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import mpmath as mp
-from mpmath.libmp import NoConvergence
 import numpy as np
+from mpmath.libmp import NoConvergence
 
 DPS = 50
 #: relative size below which a real or imaginary part (or a polynomial value) counts as zero

@@ -15,14 +15,14 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from certificate_cases import cases, even_part, mul, odd_part
 from hypothesis import given, settings
 from hypothesis import strategies as hs
-
-from certificate_cases import cases, even_part, mul, odd_part
 from mp_reference import reference
+
 from sea_tune import CPIDGains, ParameterError, Plant, certify, certify_controller, get_controller
-from sea_tune.exact.sign import is_hurwitz, nonnegative_on_interval
 from sea_tune.exact.rational import Q
+from sea_tune.exact.sign import is_hurwitz, nonnegative_on_interval
 
 
 def asc(*desc):

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from paths import ROOT_ONLY, special_files
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,11 +14,11 @@ import stat
 from dataclasses import replace
 
 import pytest
+from paths import ROOT_ONLY, listing, special_files
 
 import sea_tune.tuning.solve as tuning_solve
 from sea_tune.cli.main import main
 from sea_tune.status import Status
-from paths import ROOT_ONLY, listing, special_files
 
 
 @pytest.fixture(scope="module")

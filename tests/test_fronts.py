@@ -9,9 +9,9 @@ use a 4-point ideal front.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 import pytest
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sim_linear as sim
 
 import sea_tune as st
-import sim_linear as sim
 from sea_tune.analysis.metrics import impedance_db_mean
 from sea_tune.analysis.port import SampledPort
 from sea_tune.analysis.sampled import SampledLoop

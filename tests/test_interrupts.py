@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from paths import listing
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,9 +180,11 @@ def _startup_outcomes(delays_ms: list[int], runs: int) -> list[str]:
                 lines = err.strip().splitlines()
                 if p.returncode in (CODES[sig], 0, 1) and "Traceback" not in err and len(lines) <= 1:
                     continue
-                # the interpreter's own start-up (site, .pth files), before any sea_tune code: no program can help it
-                ours = f'File "{ROOT / "sea_tune"}' in err
-                if "Traceback" in err and not ours:
+                # the interpreter's own start-up (site, .pth files) and the imports that run before console() can
+                # install a handler (module bodies, "in <module>"): no program can help those; a frame of a function
+                # of ours means a handler should have been there
+                ours = [ln for ln in lines if ln.strip().startswith(f'File "{ROOT / "sea_tune"}')]
+                if "Traceback" in err and all(ln.rstrip().endswith("in <module>") for ln in ours):
                     continue
                 if p.returncode == -sig and not err and ms < floor_ms:
                     continue

@@ -8,11 +8,11 @@ import stat
 from pathlib import Path
 
 import pytest
+from paths import ROOT_ONLY, listing, special_files
 
 from sea_tune import _io
 from sea_tune._io import check_writable, write_atomic
 from sea_tune.errors import OutputError
-from paths import ROOT_ONLY, listing, special_files
 
 
 def test_new_file_gets_the_umask_mode(tmp_path, umask):

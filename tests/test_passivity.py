@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as hs
 
 from sea_tune import certify
-from sea_tune.exact.sign import is_hurwitz, nonnegative_on_halfline
 from sea_tune.exact.poly import re_product_conj
+from sea_tune.exact.sign import is_hurwitz, nonnegative_on_halfline
 
 
 def asc(*desc: float) -> list[float]:
@@ -175,8 +175,8 @@ def test_nonnegative_on_interval(r, lo, hi, expected):
 
 
 def test_alpha_search_terminates_when_the_supremum_is_zero():
-    from sea_tune.exact.rational import Q
     from sea_tune.exact.passivity import largest_nonnegative_shift
+    from sea_tune.exact.rational import Q
 
     # r(alpha) = x - alpha: any alpha > 0 makes it negative near x = 0
     assert largest_nonnegative_shift([Q(0), Q(1)], [Q(1)]) == 0.0

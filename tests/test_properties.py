@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
+from strategies import problems
 
 import sea_tune as st
-from strategies import problems
 
 NAMES = list(st.CONTROLLERS) + ["cpid-dob", "mrac-af", "fsfm-dob", "pd-af-dob"]
 

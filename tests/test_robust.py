@@ -14,11 +14,11 @@ import math
 import subprocess
 import sys
 
+import blockdiagram as bd
 import control
 import numpy as np
 import pytest
 
-import blockdiagram as bd
 import sea_tune as st
 
 ERRORS = {"inertia": 0.1, "stiffness": 0.1}

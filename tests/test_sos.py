@@ -40,8 +40,8 @@ def test_the_programs_sections_are_scipys(name, monkeypatch):
     """Every paper controller's program is the same with scipy's zpk2sos (the golden export pins pd-dob too)."""
     import scipy.signal
 
-    from sea_tune.bench.program import build_program
     import sea_tune.model.sos as sos
+    from sea_tune.bench.program import build_program
 
     prob = st.default_problem()
     g = st.analytic_gains(name, prob)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import sea_tune as st
-from sea_tune.tuning.spec import TuneSpec
+from sea_tune.status import STATUSES
 from sea_tune.tuning.result import TuneResult
 from sea_tune.tuning.solve import solve
-from sea_tune.status import STATUSES
+from sea_tune.tuning.spec import TuneSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 W_TRACK = 2 * np.pi * np.logspace(-3, 0, 400)  # up to 1 Hz

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as hs
+from strategies import problems
 
 import sea_tune as st
-from sea_tune.tuning.spec import TuneSpec
-from sea_tune.tuning.solve import solve
 from sea_tune.status import STATUSES
-from strategies import problems
+from sea_tune.tuning.solve import solve
+from sea_tune.tuning.spec import TuneSpec
 
 W_DENSE = 2 * np.pi * np.concatenate([[0.0], np.logspace(-4, 5, 4001)])
 

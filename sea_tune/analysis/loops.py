@@ -20,8 +20,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..exact.passivity import PassivityCertificate, certify
-from ..exact.sign import is_hurwitz
 from ..exact.poly import eval_jw
+from ..exact.sign import is_hurwitz
 from ..model.controllers import ClosedLoopPolys, Controller, get_controller
 from ..model.gains import Gains
 from ..model.plant import Plant

@@ -53,12 +53,12 @@ from ..model.implementation import DiscreteLaw, Implementation
 from ..model.problem import Problem
 from ..model.zoh import discrete_char_poly, zoh_plant, zoh_plant_delta
 from ..units import TWO_PI
+from .bandwidth import proved_bandwidth_hz
+from .fractions import loop_fractions
 from .loops import FrequencyResponse, Response, as_frequencies_hz
 from .margins import Margins, margins_from_loop
 from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
-from .bandwidth import proved_bandwidth_hz
-from .fractions import loop_fractions
 from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
 
 __all__ = ["Margins", "PROOFS", "SampledLoop", "SampledPassivity", "SampledResponse"]

@@ -36,8 +36,8 @@ def run(args: argparse.Namespace) -> int:
     from ..model.controllers import get_controller
     from ._format import format_robustness
     from ._problem import check_sizes, load, load_gains_file
-    from ._signals import run_interruptibly
     from ._progress import progress_bar
+    from ._signals import run_interruptibly
 
     check_sizes(args)  # the paths themselves were checked by main before any work (cli.main.PATHS)
     if not (math.isfinite(args.error_pct) and 0 < args.error_pct < 100):

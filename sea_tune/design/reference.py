@@ -27,7 +27,6 @@ from ..model.problem import Problem
 from ..units import TWO_PI
 from .rules import addon_alpha, addon_spec, analytic_gains, base_controller, closed_loop
 
-
 #: the derived cascaded PID's inner-loop bandwidths, in multiples of max(target, natural frequency), tried in turn
 INNER_MULTIPLES = (1.0, 2.0, 4.0, 8.0, 16.0, 0.5)
 
@@ -332,7 +331,7 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float,
     fallback: list[tuple[int, Gains, str]] = []  # (how bad, gains, words): 1 sags, 2 not passive
     for g, words in itertools.chain([first], rules):
         for scaled, part in ((_inner_scaled, "inner PI (K_Pi, K_Ii)"), (_outer_scaled, "outer PID (K_Po, K_Io, K_Do)")):
-            found = _retarget(lambda x: scaled(g, x), controller, problem, target, 0.05, 20.0)
+            found = _retarget(lambda x, scaled=scaled, g=g: scaled(g, x), controller, problem, target, 0.05, 20.0)
             # the first -3 dB crossing jumps where a sag dips under it: Brent then lands on the jump, not the target
             if found is None or not abs(loop_bandwidth_hz(controller, problem, found[0]) / target - 1) < 1e-4:
                 continue

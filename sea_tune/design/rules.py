@@ -16,16 +16,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+from ..analysis.alpha import alpha_max, alpha_max_sampled
+from ..analysis.loops import Loop, build_closed_loop
+from ..analysis.sampled import SampledLoop
+from ..analysis.search import brentq
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller, get_controller
 from ..model.gains import AddonGains, FSFmGains, Gains, MRACGains, TorqueFeedbackGains
 from ..model.plant import Plant
 from ..model.problem import AddonSpec, Problem
 from ..units import TWO_PI
-from ..analysis.alpha import alpha_max, alpha_max_sampled
-from ..analysis.loops import Loop, build_closed_loop
-from ..analysis.sampled import SampledLoop
-from ..analysis.search import brentq
 
 __all__ = ["RULES", "addon_alpha", "addon_spec", "analytic_gains", "base_controller", "closed_loop", "damping_key", "omega_d_fsf", "omega_d_pd"]
 

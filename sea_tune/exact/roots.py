@@ -6,8 +6,8 @@ then decided exactly (:mod:`sea_tune.exact.sign`, :mod:`sea_tune.exact.passivity
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.sampled import SampledLoop
+from ..bench.program import ControllerProgram, PathProgram
 from ..exact.poly import Poly, padd, pdivmod, pmul, pscale, taylor_shift, trim
 from ..exact.rational import Q
 from ..model.controllers import Controller
@@ -38,7 +39,6 @@ from ..model.gains import Gains
 from ..model.implementation import DiscreteLaw
 from ..model.problem import Problem
 from ..model.zoh import zoh_plant_delta
-from ..bench.program import ControllerProgram, PathProgram
 
 __all__ = ["FlashedCertificate", "certify_program", "flashed_law"]
 

@@ -38,7 +38,6 @@ from .gains import AddonGains, CPIDGains, FSFmGains, Gains, MRACGains, TorqueFee
 from .implementation import ContinuousOps, DiscreteLaw, Implementation, Paths, SampledOps, _Ops
 from .plant import Plant
 
-
 # --------------------------------------------------------------------------- law
 
 

@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from .._io import json_safe, write_atomic
-from ..analysis.summary import LoopSummary
 from ..analysis.sampled import SampledPassivity
+from ..analysis.summary import LoopSummary
 from ..exact.passivity import PassivityCertificate
 from ..model.controllers import get_controller
 from ..model.gains import Gains

@@ -17,10 +17,10 @@ import numpy as np
 
 from ..analysis.loops import build_closed_loop
 from ..analysis.summary import summarize
-from ..exact.sign import is_hurwitz, nonnegative_on_interval
 from ..exact.poly import Poly, peval, psub
 from ..exact.rational import Q, to_exact
 from ..exact.roots import ratio_extrema
+from ..exact.sign import is_hurwitz, nonnegative_on_interval
 from ..model.gains import Gains
 from ..units import TWO_PI
 from .check import Check, Verification, verify_integral

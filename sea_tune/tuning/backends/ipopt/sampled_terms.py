@@ -11,9 +11,9 @@ from ....analysis.fractions import loop_fractions
 from ....analysis.sampled import SampledLoop
 from ....analysis.series import hold as _hold
 from ....exact.discrete import cayley_delta
-from ....model.zoh import discrete_char_poly, zoh_plant_delta
 from ....exact.poly import routh_column
 from ....model.implementation import DiscreteLaw, SampledOps
+from ....model.zoh import discrete_char_poly, zoh_plant_delta
 from ....units import TWO_PI
 from ...constraints import Constraint, sampled_quantities
 from ...formulation import Resolved
