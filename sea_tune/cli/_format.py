@@ -56,7 +56,7 @@ def format_reports(reports: Sequence[Any]) -> str:
 
 
 def format_solve(res: Any) -> str:
-    """Readable summary of a :class:`~sea_tune.tuner.TuneResult`, next to its reference."""
+    """Readable summary of a :class:`~sea_tune.tuning.result.TuneResult`, next to its reference."""
     out = [f"sea-tune solve {res.controller}: status {res.status}"]
     out.append("model: " + format_model(res.implementation))
     rows = [("", "tuned", "reference")]

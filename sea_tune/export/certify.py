@@ -24,7 +24,6 @@ change of the law.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,7 +31,7 @@ import numpy as np
 
 from ..analysis.sampled import SampledLoop
 from ..bench.program import ControllerProgram, PathProgram
-from ..exact.poly import Poly, padd, pdivmod, pmul, pscale, taylor_shift, trim
+from ..exact.poly import Poly, padd, pmul, pscale, taylor_shift, trim
 from ..exact.rational import Q
 from ..model.controllers import Controller
 from ..model.gains import Gains
@@ -66,7 +65,7 @@ class FlashedCertificate:
     min_re_z_hz : float
         Where, Hz.
     spectral_radius : float
-        Largest closed-loop pole magnitude (floating-point roots of the exact polynomial; < 1 is stable).
+        Largest closed-loop pole magnitude (:meth:`~sea_tune.analysis.sampled.SampledLoop.spectral_radius`; < 1 is stable).
     reason : str
     """
 
@@ -168,57 +167,7 @@ def certify_program(prog: ControllerProgram, controller: Controller, problem: Pr
     """Prove stability and passivity of the loop the header's rounded coefficients make (see the module docstring)."""
     loop = FlashedLoop(controller, problem, gains, flashed_law(prog, single=single))
     pas = loop.passivity()
-    rho = _spectral_radius(loop.characteristic(), _section_dens(prog, single))
+    rho = loop.spectral_radius()  # the square-free part's roots: the law repeats its sections' factors
     return FlashedCertificate("float32" if single else "double", bool(pas.stable), bool(pas.passive), bool(pas.decided),
                               (float(pas.band_hz[0]), float(pas.band_hz[1])), float(pas.min_re_z),
                               float(pas.min_re_z_hz), rho, pas.reason)
-
-
-def _section_dens(prog: ControllerProgram, single: bool) -> list[Poly]:
-    """Every distinct section denominator of the flashed law, exact, ascending in z."""
-    out: list[Poly] = []
-    paths = [(p, single) for p in prog.law_paths] + ([(prog.path("deriv"), False)] if prog.adaptation else [])
-    for p, sg in paths:
-        for _, _, _, a1, a2 in p.sections:
-            r1, r2 = _round(a1, sg), _round(a2, sg)
-            d = [r1, Q(1)] if r2 == 0 else [r2, r1, Q(1)]
-            if d not in out:
-                out.append(d)
-    return out
-
-
-def _root_radius(p: Poly, dps: int = 40) -> float:
-    """Largest root magnitude of an exact polynomial with simple roots (mpmath)."""
-    import mpmath
-
-    p = trim(list(p))
-    if len(p) < 2:
-        return 0.0
-    with mpmath.workdps(dps), warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # mpmath 1.4 prefers asc=True, which 1.3 lacks
-        r = mpmath.polyroots([mpmath.mpf(int(c.numerator)) / int(c.denominator) for c in reversed(p)],
-                             maxsteps=200, extraprec=2 * dps)
-        return float(max(abs(x) for x in r))
-
-
-def _spectral_radius(char: Poly, factors: list[Poly]) -> float:
-    """Largest closed-loop pole magnitude of the exact characteristic polynomial (ascending).
-
-    The flashed law's denominator repeats factors (the leaky integrator's
-    ``z - a`` once per path and section), which no root finder separates
-    well; each section's denominator is divided out exactly as often as it
-    divides, its own roots are taken from it alone, and the rest, the loop's
-    simple roots, by mpmath.
-    """
-    rem = trim(list(char))
-    rad = 0.0
-    for f in factors:
-        hit = False
-        while len(rem) >= len(f):
-            q, r = pdivmod(rem, f)
-            if any(c != 0 for c in r):
-                break
-            rem, hit = trim(q), True
-        if hit:
-            rad = max(rad, _root_radius(f))
-    return max(rad, _root_radius(rem))
