@@ -153,10 +153,23 @@ def _parse_int(digits: str) -> int | float:
     return int(digits) if len(digits) <= 300 else float(digits)
 
 
+class DuplicateKeyError(ValueError):
+    """A JSON object names one key twice (JSON parsers keep the last silently; a user's file means one)."""
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, val in pairs:
+        if k in out:
+            raise DuplicateKeyError(f"the key {comment_text(k, 40)!r} is given twice; keep one")
+        out[k] = val
+    return out
+
+
 def parse_json(text: str, where: str, error: type[Exception] = ParameterError) -> Any:
     """Parse JSON text from a user's file, or raise ``error``: invalid JSON, too deep (see :func:`check_depth`)."""
     try:
-        doc = json.loads(text, parse_int=_parse_int)
+        doc = json.loads(text, parse_int=_parse_int, object_pairs_hook=_no_duplicates)
     except RecursionError:
         raise error(too_deep_message(where)) from None
     except ValueError as exc:  # json.JSONDecodeError is one

@@ -38,6 +38,10 @@ def run(args: argparse.Namespace) -> int:
     lim = args.torque_limit
     if lim is not None and not (lim > 0 and not math.isnan(lim)):
         raise SeaTuneError(f"--torque-limit must be a positive number of N m (inf for none), got {lim!r}")
+    if lim is not None and math.isfinite(lim):
+        from .._validate import within
+
+        within("--torque-limit", lim, "bench_torque")
     sigma = load(args.problem)[0].sensors.torque
     res = identify_file(args.log, args.kind, torque_sigma=sigma, torque_limit=lim)
     if fmt is not None:

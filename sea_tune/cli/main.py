@@ -81,11 +81,11 @@ def _report(prog: str, kind: str, message: str, as_json: bool, **extra: Any) -> 
     import json
 
     message = " ".join(message.splitlines())
-    try:  # a closed pipe must not turn the report of one failure into a traceback of another
+    try:  # stderr first: a closed stdout must not cost the one line (nor turn into a traceback)
+        print(f"{prog}: {kind}: {message}" if kind != "interrupted" else f"{prog}: {message}", file=sys.stderr, flush=True)
         if as_json:
             status = kind if kind in ("interrupted", "infeasible") else "error"
             print(json.dumps({"status": status, "message": message, **extra}), flush=True)
-        print(f"{prog}: {kind}: {message}" if kind != "interrupted" else f"{prog}: {message}", file=sys.stderr, flush=True)
     except (OSError, ValueError):
         pass
 
@@ -138,6 +138,11 @@ def console() -> int:
     one line an interrupt promises: that warning is switched off for it.
     """
     sys.warnoptions.append(_QUIET_TRACKER)  # read when the tracker (or a worker) is spawned, never in this process
+    for stream in (sys.stdout, sys.stderr):  # a name the terminal's encoding cannot show is escaped, not a traceback
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError):  # not a text stream we may reconfigure
+            pass
     code = main()
     for s in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(s) is not signal.SIG_IGN:
