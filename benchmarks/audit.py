@@ -918,8 +918,10 @@ def build_cases() -> list[Case]:
         ("bom", "\ufeff" + '{"KP": 2.7, "KD": 0.095}', "a BOM before valid gains", None),
         ("nan", '{"KP": NaN, "KD": 0.095}', "KP = NaN", {2}),
         ("inf", '{"KP": Infinity, "KD": 0.095}', "KP = Infinity", {2}),
-        ("neg", '{"KP": -1, "KD": 0.095}', "KP = -1", {2}),
-        ("zero", '{"KP": 0, "KD": 0.095}', "KP = 0", {2}),
+        # a negative or zero K_P is a design (the loop softens the spring, or is D only; README): its result is
+        # honest (0, or 1 where it is not stable and passive), not a user error
+        ("neg", '{"KP": -1, "KD": 0.095}', "KP = -1", {0, 1}),
+        ("zero", '{"KP": 0, "KD": 0.095}', "KP = 0", {0, 1}),
         ("1e308", '{"KP": 1e308, "KD": 0.095}', "KP = 1e308", {2}),
         ("1e300", '{"KP": 1e300, "KD": 1e300}', "KP = KD = 1e300", {2}),
         ("string-val", '{"KP": "2.7", "KD": 0.095}', "KP = \"2.7\"", {2}),
