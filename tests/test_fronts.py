@@ -339,10 +339,10 @@ def _cli(*args, cwd, timeout=600):
 @pytest.mark.parametrize("args, words", [
     (["--x", "noise_rmss"], "unknown metric 'noise_rmss'"),
     (["--x", "impedance_db", "--y", "impedance_db"], "both 'impedance_db'"),
-    (["--points", "1"], "points must be a whole number >= 2"),
+    (["--points", "1"], "--points = 1 is outside the supported number of points per front"),
     (["--plot", "nofolder/front.png"], "--plot: folder"),
     (["--plot", "front.pdf"], "must end in .png or .svg"),
-    (["--workers", "0"], "--workers must be a whole number >= 1"),
+    (["--workers", "0"], "--workers = 0 is outside the supported number of worker processes"),
 ])
 def test_cli_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, words):
     r = _cli("--controller", "pd", "--ideal", "--out", "front.json", *args, cwd=tmp_path)

@@ -556,7 +556,7 @@ def test_sampled_loop_has_no_rational_tf_and_says_so():
 
 @pytest.mark.parametrize(("args", "needle"), [
     (("analyze", "--response"), "--response adds H and Z to the JSON report"),
-    (("analyze", "--json", "--response", "1000000"), "response = 1e+06 is above the supported number of response frequencies range"),
+    (("analyze", "--json", "--response", "1000000"), "--response = 1000000 is outside the supported number of response frequencies"),
 ])
 def test_response_user_errors(capsys, args, needle):
     code, out, err = cli(capsys, *args)
