@@ -323,8 +323,18 @@ class SampledLoop:
     # ------------------------------------------------------------- passivity
 
     def passivity(self, band_hz: tuple[float, float] | None = None, margin: float = 0.0, budget: int = 20000) -> SampledPassivity:
-        """Prove ``Re Z >= margin`` on ``band_hz`` (default ``[0, f_p]``) with ball arithmetic; exact stability too."""
+        """Prove ``Re Z >= margin`` on ``band_hz`` (default ``[0, f_p]``) with ball arithmetic; exact stability too.
+
+        Kept per loop and question: a result, its summary and its scenarios ask the same loop for it.
+        """
         lo_hz, hi_hz = band_hz if band_hz is not None else (0.0, self.impl.passivity_hz)
+        memo = self.__dict__.setdefault("_passivity_memo", {})
+        key = (float(lo_hz), float(hi_hz), float(margin), int(budget))
+        if key not in memo:
+            memo[key] = self._passivity(lo_hz, hi_hz, margin, budget)
+        return memo[key]
+
+    def _passivity(self, lo_hz: float, hi_hz: float, margin: float, budget: int) -> SampledPassivity:
         verdict = self.certify_re_z(lo_hz, hi_hz, margin, budget)
         first = self.first_nonpassive_hz(hi_hz)
         stable = self.stable

@@ -100,7 +100,6 @@ def plot_fronts(front: Any, path: str | Path | None = None, *, fmt: str = "png",
     front. ``path``, if given, is written too (plainly: the CLI writes the
     returned bytes atomically itself).
     """
-    import io
 
     from ..fronts.metrics import get_metric
 
@@ -127,11 +126,4 @@ def plot_fronts(front: Any, path: str | Path | None = None, *, fmt: str = "png",
     ax.set_title(title or f"{front.problem}: certified trade-off fronts ({model}, {front.method})")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt)
-    plt.close(fig)
-    data = buf.getvalue()
-    if path is not None:
-        Path(path).write_bytes(data)
-    return data
+    return _render(plt, fig, path, fmt)

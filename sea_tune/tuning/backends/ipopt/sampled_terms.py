@@ -94,10 +94,6 @@ class SampledTerms(Terms):
         self.period = r.problem.implementation.period_s
         self.deg = max(len(v) for _, _, polys, _ in self.scen for v in polys.values())
 
-    @property
-    def _width(self) -> int:
-        return 3 + 2 * self.deg + 2 * len(self.scen) + 4
-
     def point_data(self, hz: np.ndarray) -> np.ndarray:
         """Each frequency's data as a row: w, the hold, the powers of z - 1, z^n per scenario, the reference's H.
 
