@@ -187,7 +187,7 @@ class BenchLog:
         buf.write(",".join(names) + "\n")
         data = np.column_stack([np.asarray(self.columns[c], float) for c in names])
         np.savetxt(buf, data, fmt="%.17g", delimiter=",")
-        write_atomic(path, buf.getvalue())
+        write_atomic(path, buf.getvalue(), "--log")
 
 
 def read_csv(path: str | Path) -> BenchLog:

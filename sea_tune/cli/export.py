@@ -27,7 +27,7 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Export; exit code 0, or 1 when refused (nothing written; ``--force`` writes it with warnings, exit 0)."""
-    from .._io import check_writable, write_atomic
+    from .._io import write_atomic
     from ..bench.plant import BenchSettings
     from ..errors import ParameterError
     from ..export.api import export_controller
@@ -35,8 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from ..model.controllers import get_controller
     from ._problem import load, read_gains_file
 
-    if args.out is not None:
-        check_writable(args.out, "--out")
+    # the paths themselves were checked by main before any work (cli.main.PATHS)
     prefix = check_prefix(args.prefix) if args.prefix is not None else prefix_for(args.out)
     prob, _ = load(args.problem)
     if prob.implementation is None:

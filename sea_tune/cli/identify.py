@@ -25,16 +25,14 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Identify and print; exit code 0, or 1 when most points are saturated."""
-    from .._io import check_writable, json_safe, write_atomic
+    from .._io import json_safe, write_atomic
     from ..bench.identify import identify_file
     from ..errors import SeaTuneError
     from ._problem import load
     from .simulate import plot_format, report_saturation
 
-    fmt = None
-    if args.plot is not None:
-        check_writable(args.plot, "--plot")
-        fmt = plot_format(args.plot)
+    # the paths themselves were checked by main before any work (cli.main.PATHS)
+    fmt = plot_format(args.plot) if args.plot is not None else None
     lim = args.torque_limit
     if lim is not None and not (lim > 0 and not math.isnan(lim)):
         raise SeaTuneError(f"--torque-limit must be a positive number of N m (inf for none), got {lim!r}")

@@ -55,16 +55,14 @@ def report_saturation(prog: str, result: Any, limit: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and print; exit code 0, or 1 for a run that diverged or is mostly saturated."""
-    from .._io import check_writable, write_atomic
+    from .._io import write_atomic
     from ..bench.experiments import BenchDiverged, simulate
     from ..errors import SeaTuneError
     from ..model.controllers import get_controller
     from ._problem import load, load_gains_file
     from ._progress import progress_bar
 
-    for path, field in ((args.log, "--log"), (args.plot, "--plot")):
-        if path is not None:  # fail before the run, not after it
-            check_writable(path, field)
+    # the paths themselves were checked by main before any work (cli.main.PATHS)
     fmt = plot_format(args.plot) if args.plot is not None else None
     if args.log_every < 1:
         raise SeaTuneError(f"--log-every must be a whole number >= 1, got {args.log_every}")
