@@ -6,7 +6,9 @@ Every zoo actuator (13 published or estimated SEA designs, 1e-3 to 5 kg m^2,
 by ``st.solve(problem, name)`` with the problem's default spec, as the command
 line does. Each row records the status, the objective (mean 20 log10 |Z| over
 the impedance band, dB), the wall time and, for a non-optimal answer, its
-message. A :class:`~sea_tune.errors.PhysicalLimitError` raised before solving
+message, and for an optimal one its robustness study (``sea-tune robust``: +-10 % inertia, damping
+and stiffness, the corners and 64 seeded plants; all must be stable and passive). A
+:class:`~sea_tune.errors.PhysicalLimitError` raised before solving
 (no design of that controller can meet the target) is recorded as
 ``physical-limit`` with its words.
 
@@ -44,8 +46,14 @@ def run_one(path: Path, controller: str) -> dict[str, Any]:
         status, objective, message = "physical-limit", None, str(exc)
     except SeaTuneError as exc:  # a tool error on a valid problem: recorded, never hidden
         status, objective, message = "error", None, f"{type(exc).__name__}: {exc}"
+    robust = None
+    if status == "optimal":  # sea-tune robust --error-pct 10 --samples 64: the box's corners and 64 seeded plants
+        rep = st.robustness(prob, controller, res.gains, errors={k: 0.1 for k in ("inertia", "damping", "stiffness")}, samples=64)
+        good = sum(bool(c.stable and c.passive) for c in rep.cases)
+        robust = {"plants": len(rep.cases), "stable_and_passive": good, "all": good == len(rep.cases),
+                  "worst_min_re_z": min(c.min_re_z for c in rep.cases)}
     p = prob.plant
-    return {"actuator": path.stem, "controller": controller, "status": status,
+    return {"actuator": path.stem, "controller": controller, "status": status, "robust_10pct_64": robust,
             "objective_db": None if objective is None or not math.isfinite(objective) else objective,
             "time_s": time.perf_counter() - t0, "message": message,
             "inertia": p.inertia, "stiffness": p.stiffness, "natural_hz": p.omega_n / (2 * math.pi),
@@ -58,17 +66,23 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
+    rob = [r["robust_10pct_64"] for r in rows if r.get("robust_10pct_64")]
+    n_rob = sum(x["all"] for x in rob)
     out = ["# The actuator zoo: default `sea-tune solve`", "",
            f"{n_opt} of {len(rows)} solves `optimal` ({100 * n_opt / max(1, len(rows)):.1f} %); "
            + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) + ".", "",
+           f"Robustness of every optimal design (`sea-tune robust`, +-10 % inertia, damping and stiffness, the 8 corners "
+           f"and 64 seeded plants): {n_rob} of {len(rob)} are stable and passive on all 73 plants.", "",
            f"Run: `python benchmarks/bench_zoo.py` on {platform.processor() or platform.machine()}, Python "
            f"{platform.python_version()}, 2 cores shared with other jobs (times are indicative).", "",
-           "| actuator | J kg m^2 | k N m/rad | f_n Hz | target Hz | rate Hz | controller | status | objective dB | time s |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| actuator | J kg m^2 | k N m/rad | f_n Hz | target Hz | rate Hz | controller | status | objective dB | robust +-10 % | time s |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         obj = "" if r["objective_db"] is None else f"{r['objective_db']:.3f}"
+        rb = r.get("robust_10pct_64")
+        rbs = "" if not rb else f"{rb['stable_and_passive']}/{rb['plants']}"
         out.append(f"| {r['actuator']} | {r['inertia']:g} | {r['stiffness']:g} | {r['natural_hz']:.3g} | {r['target_hz']:g} | "
-                   f"{r['sample_hz']:g} | {r['controller']} | {r['status']} | {obj} | {r['time_s']:.1f} |")
+                   f"{r['sample_hz']:g} | {r['controller']} | {r['status']} | {obj} | {rbs} | {r['time_s']:.1f} |")
     bad = [r for r in rows if r["status"] != "optimal"]
     if bad:
         out += ["", "## Non-optimal solves", ""]

@@ -27,7 +27,7 @@ from sea_tune.cli.main import main
 from sea_tune.exact.interval import certify_nonnegative
 from sea_tune.model.problem import problem_from_dict
 from sea_tune.tuning.solve import solve
-from sea_tune.tuning.spec import default_bounds
+from sea_tune.tuning.spec import TuneSpec, default_bounds
 
 ROOT = Path(__file__).resolve().parents[1]
 PROB = st.default_problem()
@@ -59,12 +59,14 @@ def reports() -> dict[str, st.LoopSummary]:
 
 @pytest.fixture(scope="module")
 def tuned():
-    """``tuned(name)``: the default ``solve`` of a controller, computed once (3-25 s each, 80 s for the nine)."""
+    """``tuned(name)``: the nominal ``solve`` of a controller (``tune.robustness = 0``: the problem's delay and one
+    more sample, the design this module's figures describe), computed once (3-25 s each, 80 s for the nine). The
+    robust default is tests/test_robust_default.py's."""
     cache: dict[str, object] = {}
 
     def get(name: str):
         if name not in cache:
-            cache[name] = solve(PROB, name)
+            cache[name] = solve(PROB, name, TuneSpec(robustness=0.0))
         return cache[name]
 
     return get

@@ -16,7 +16,7 @@ def test_every_scenario_reports_its_stability_margin(solved_cpid_default):
     prob, res = solved_cpid_default
     assert res.status == Status.OPTIMAL
     names = [s["name"] for s in res.scenarios]
-    assert names == ["nominal", "delay 2"]
+    assert names[:2] == ["nominal", "delay 2"] and len(names) == 18  # then the robust box's 16 corners
     for s, delay in zip(res.scenarios, (1, 2)):
         # independently: the float characteristic polynomial's roots (numpy), with the scenario's delay
         loop = SampledLoop("cpid", prob, res.gains)

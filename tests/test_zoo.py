@@ -139,8 +139,13 @@ def test_addon_budgets_come_from_the_reference_itself():
 
     prob = st.load_problem(_zoo("issue16_ankle"))
     r = resolve(prob, st.get_controller("pd-dob"), spec_from_problem(prob))
+    from sea_tune.analysis.metrics import resonance_peak_db_numeric
+    from sea_tune.tuning.formulation import REF_TOL_DB
+
     peak = next(c for c in r.constraints if c.name == "resonance_peak")
-    assert 10 * math.log10(peak.c) > 0.9
+    own = resonance_peak_db_numeric(st.closed_loop("pd-dob", prob, r.reference_gains).H, prob.implementation.nyquist_hz * (1 - 1e-6))
+    assert 10 * math.log10(peak.c) == pytest.approx(own + REF_TOL_DB, abs=1e-9)
+    assert 10 * math.log10(peak.c) > 0.8  # not the inner loop's alone (0.484 dB)
     assert r.tracking_gains == r.reference_gains
 
 

@@ -295,6 +295,8 @@ class ClosedLoop:
     T: dict[str, Rational]
     polys: ClosedLoopPolys
     plant: Plant
+    #: the plant the controller's law is built with (``plant`` unless the plant carries a model error)
+    law_plant: Plant | None = None
     model: ClassVar[str] = "ideal"
     valid_below_hz: ClassVar[float] = math.inf
     figures_found_by: ClassVar[str] = "roots"
@@ -313,7 +315,7 @@ class ClosedLoop:
     @cached_property
     def _exact(self) -> ClosedLoopPolys:
         """The closed loop rebuilt in rational arithmetic from the parameter values (for the exact tests)."""
-        return self.controller.closed_loop(self.plant, self.gains, exact=True)
+        return self.controller.closed_loop(self.plant, self.gains, exact=True, model=self.law_plant or self.plant)
 
     @cached_property
     def stable(self) -> bool:
@@ -397,7 +399,7 @@ def build_closed_loop(controller: Controller | str, problem: Problem, gains: Gai
         raise ParameterError(
             f"{ctrl.name} takes {ctrl.gains_type.__name__}, got {type(gains).__name__}"
         )
-    p = ctrl.closed_loop(problem.plant, gains)
+    p = ctrl.closed_loop(problem.plant, gains, model=problem.controller_plant)
     return ClosedLoop(
         controller=ctrl,
         gains=gains,
@@ -406,6 +408,7 @@ def build_closed_loop(controller: Controller | str, problem: Problem, gains: Gai
         T={s: Rational.of(p.t_num[s], p.char) for s in ctrl.sensors},
         polys=p,
         plant=problem.plant,
+        law_plant=problem.law_plant,
     )
 
 

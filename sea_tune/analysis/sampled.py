@@ -163,7 +163,9 @@ class SampledLoop:
             raise ParameterError("the problem has no [implementation] table: the sampled loop needs sample_hz and the rest")
         self.controller, self.gains, self.problem, self.impl = ctrl, gains, problem, impl
         self.plant = problem.plant
-        self.law: DiscreteLaw = ctrl.discrete_law(self.plant, gains, impl)
+        #: the controller's own model of the plant (its law's), which a model error leaves nominal
+        self.law_plant = problem.law_plant
+        self.law: DiscreteLaw = ctrl.discrete_law(self.law_plant, gains, impl)
         self.period_s = impl.period_s
         self.valid_below_hz = impl.nyquist_hz
         self.H = SampledResponse(self, "H", self.valid_below_hz)
@@ -189,7 +191,7 @@ class SampledLoop:
     @cached_property
     def _delta_polys(self) -> dict[str, np.ndarray]:
         """Every polynomial of the loop in powers of ``z - 1`` (descending, for polyval), built in that basis."""
-        law = self.controller.discrete_law(self.plant, self.gains, self.impl, delta=True)
+        law = self.controller.discrete_law(self.law_plant, self.gains, self.impl, delta=True)
         a, nd, nq = zoh_plant_delta(self.plant, self.period_s)
         polys = {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}
         return {kk: np.asarray([float(c) for c in v][::-1], float) for kk, v in polys.items()}
@@ -234,7 +236,7 @@ class SampledLoop:
 
     @cached_property
     def _exact_law(self) -> DiscreteLaw:
-        return self.controller.discrete_law(self.plant, self.gains, self.impl, exact=True)
+        return self.controller.discrete_law(self.law_plant, self.gains, self.impl, exact=True)
 
     @cached_property
     def _zoh_float(self) -> tuple[Poly, Poly, Poly]:

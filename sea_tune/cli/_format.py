@@ -80,6 +80,13 @@ def format_solve(res: Any) -> str:
     out += ["  " + "  ".join(c.ljust(w[i]) for i, c in enumerate(row)).rstrip() for row in rows]
     if t is not None and r is not None:
         out.append(f"  mean |Z| is {r.impedance_db_mean - t.impedance_db_mean:.2f} dB lower than the reference")
+    ex = getattr(res, "impedance_excess", None)
+    if ex:  # the mean can improve while |Z| rises above the reference's over part of the band
+        band = f"{ex['band_hz'][0]:g}-{ex['band_hz'][1]:g} Hz"
+        if ex["max_db"] > 0:
+            out.append(f"  |Z| rises up to {ex['max_db']:.2f} dB above the reference's (at {ex['at_hz']:.3g} Hz, in {band})")
+        else:
+            out.append(f"  |Z| is below the reference's everywhere in {band} (closest: {-ex['max_db']:.2f} dB below, at {ex['at_hz']:.3g} Hz)")
     if res.gains is not None:
         out.append("gains: " + gains_text(res.gains.as_dict()))
     if res.reference is not None:
@@ -103,6 +110,12 @@ def starts_text(info: dict[str, Any]) -> str:
              f"{info.get('distinct_optima', 0)} distinct optima", f"{info.get('certified', 0)} certified"]
     if spread is not None:
         parts.append(f"certified objectives within {spread:.3g} dB")
+    rounds = info.get("scenario_rounds")
+    if rounds:  # robust: the scenarios were posed in rounds, every one checked at the end
+        proved = isinstance(rounds[-1].get("full_check"), str)
+        parts.append(f"then {len(rounds) - 1} scenario round(s), {info.get('scenarios_posed')} of "
+                     f"{info.get('scenarios_checked')} scenarios posed in the NLP"
+                     + (f", all {info.get('scenarios_checked')} proved" if proved else ""))
     return f"method: {info.get('method', '?')}: " + ", ".join(parts)
 
 

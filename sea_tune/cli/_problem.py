@@ -37,7 +37,7 @@ def load(path: str | None, *, ideal: bool = False) -> tuple[Any, Any]:
     spec = spec_from_problem(prob)
     BenchSettings.from_problem(prob)
     if spec.scenarios:  # each corner's plant and delay validated as solve builds them
-        from ..tuning.formulation import scenarios_of
+        from ..tuning.scenarios import scenarios_of
 
         scenarios_of(prob, spec)
     return (prob.ideal() if ideal else prob), spec

@@ -17,6 +17,9 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
     so.add_argument("--bandwidth-hz", metavar="F", type=float, help="target bandwidth in Hz (overrides the spec)")
     so.add_argument("--method", choices=("auto", "nlp", "convex"), help="solver path (overrides tune.method)")
     so.add_argument("--seed", type=int, help="seed of the multi-start points (overrides tune.seed)")
+    so.add_argument("--robustness", metavar="E", type=float,
+                    help="relative model error the design must survive, 0.1 is +-10 %% inertia, damping and stiffness "
+                         "(overrides tune.robustness; default 0.1 on the implementation model; 0: the nominal design)")
     so.add_argument("--ideal", action="store_true",
                     help="tune on the ideal continuous model of the paper's Section 3 (ignore the problem's [implementation] table)")
     so.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -51,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
         spec = replace(spec, method=args.method)
     if args.seed is not None:
         spec = replace(spec, seed=args.seed)
+    if args.robustness is not None:
+        spec = replace(spec, robustness=args.robustness)
+        from ..tuning.scenarios import robustness_of
+
+        robustness_of(prob, spec)  # a robustness the model cannot take is refused before any work
     if args.bandwidth_hz is not None:
         if not (math.isfinite(args.bandwidth_hz) and args.bandwidth_hz > 0):
             raise SeaTuneError(f"--bandwidth-hz must be a positive number of Hz, got {args.bandwidth_hz!r}")

@@ -27,6 +27,9 @@ from ..model.problem import Problem
 from ..units import TWO_PI
 from .rules import addon_alpha, addon_spec, analytic_gains, base_controller, closed_loop
 
+#: a robust reference's alpha lies this fraction below the largest passive in every scenario (the marginal alpha
+#: is passive with Re Z ~ 1e-7 at its worst corner, which the gains' float32 rounding can undo)
+ROBUST_ALPHA_BACKOFF = 1e-3
 #: the derived cascaded PID's inner-loop bandwidths, in multiples of max(target, natural frequency), tried in turn
 INNER_MULTIPLES = (1.0, 2.0, 4.0, 8.0, 16.0, 0.5)
 
@@ -252,6 +255,9 @@ def _reference_design(controller: Controller, problem: Problem, bandwidth_hz: fl
         spec = addon_spec(controller, problem)
         try:
             alpha = addon_alpha(controller, problem, inner, spec, scenarios)
+            if spec.alpha is None and any(q.controller_plant is not None for q in scenarios):
+                # robust: marginal at a corner, float32 rounding would tip it over; back off a little
+                alpha *= 1 - ROBUST_ALPHA_BACKOFF
             return AddonGains(inner=inner, alpha=alpha, filter_hz=spec.filter_hz), src
         except UnattainableTargetError:
             # the inner loop is not passive, so no passive alpha exists: start from alpha = 0

@@ -78,12 +78,27 @@ def schur_stable(p: Sequence[Any]) -> bool:
     return is_hurwitz(cayley(q))
 
 
+#: spectral radii already found, by exact polynomial: a tuned loop's scenarios are asked again by its result
+_RADII: dict[tuple[Any, ...], float] = {}
+_RADII_SIZE = 256
+
+
 def spectral_radius(p: Sequence[Any], dps: int = 40) -> float:
     """Largest root magnitude of an exact polynomial (ascending in z): a discrete loop's spectral radius.
 
     Repeated roots (a product law repeats its leaky integrator's ``z - a``) are what root finders separate
     worst, so the square-free part is taken first, exactly, and its simple roots by mpmath at ``dps`` digits.
+    Remembered by polynomial (exact coefficients: the same polynomial, the same radius).
     """
+    key = (dps, *p)
+    if key not in _RADII:
+        if len(_RADII) >= _RADII_SIZE:
+            _RADII.pop(next(iter(_RADII)))
+        _RADII[key] = _spectral_radius(p, dps)
+    return _RADII[key]
+
+
+def _spectral_radius(p: Sequence[Any], dps: int) -> float:
     import warnings
 
     import mpmath

@@ -15,7 +15,7 @@ import json
 import math
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -138,8 +138,7 @@ def plant_task(arg: Mapping[str, Any]) -> dict[str, Any]:
 
     prob, errs = arg["problem"], arg["errors"]
     try:
-        pl = prob.plant
-        p = replace(prob, plant=replace(pl, **{k: getattr(pl, k) * (1.0 + e) for k, e in errs.items()}))
+        p = prob.with_plant_errors(errs)  # the plant is off; the controller's model (DOB, AF) is not
         ctrl = get_controller(arg["controller"])
         rep = summarize(closed_loop(ctrl, p, ctrl.gains_from_dict(arg["gains"])), p)
         return {"stable": rep.stable, "passive": rep.passive, "min_re_z": rep.min_re_z, "min_re_z_hz": rep.min_re_z_hz,

@@ -245,7 +245,7 @@ def design_task(arg: Mapping[str, Any]) -> dict[str, Any]:
     from ..analysis.summary import summarize
     from ..design.reference import reference_design
     from ..design.rules import analytic_gains, closed_loop
-    from ..tuning.formulation import scenarios_of
+    from ..tuning.scenarios import scenarios_of
 
     prob, ctrl, spec = arg["problem"], get_controller(arg["controller"]), arg["spec"]
     try:

@@ -181,18 +181,20 @@ class Controller(ABC):
                 raise ParameterError(f"gains for {self.name} lack {f.name!r}")
         return out
 
-    def closed_loop(self, plant: Plant, gains: Gains, *, exact: bool = False) -> ClosedLoopPolys:
+    def closed_loop(self, plant: Plant, gains: Gains, *, exact: bool = False, model: Plant | None = None) -> ClosedLoopPolys:
         """Closed-loop polynomials with numeric gains.
 
         With ``exact=True`` the arithmetic runs on exact rational copies of
         the (binary) parameter values, so structural cancellations are exact;
-        this is what the passivity certificate uses.
+        this is what the passivity certificate uses. ``model`` is the plant
+        the law is built with, when it is not ``plant`` (a model error).
         """
         g = gains_mapping(gains)
         p: Any = plant
+        m: Any = plant if model is None else model
         if exact:
-            g, p = exact_gains(g), ExactPlant(plant)
-        return closed_loop_polys(self.law(p, g), p.inertia, p.damping, p.stiffness)
+            g, p, m = exact_gains(g), ExactPlant(plant), ExactPlant(m)
+        return closed_loop_polys(self.law(m, g), p.inertia, p.damping, p.stiffness)
 
     def discrete_law(self, plant: Plant, gains: Gains, impl: Implementation, *, exact: bool = False,
                      delta: bool = False) -> DiscreteLaw:

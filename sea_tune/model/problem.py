@@ -118,6 +118,11 @@ class Problem:
         How the controller runs (``[implementation]``): sample rate, delay,
         derivative filter, integrator leak. None is the ideal continuous
         model of the paper's Section 3.
+    controller_plant : Plant or None
+        The plant model the controller's law is built with (the DOB's nominal
+        inverse, AF's inertia), when it is not ``plant``: a problem whose
+        plant carries a model error (:meth:`with_plant_errors`). None: the
+        controller knows the plant exactly.
 
     Raises
     ------
@@ -137,6 +142,7 @@ class Problem:
     name: str = "problem"
     extra: Mapping[str, Any] = field(default_factory=dict)
     implementation: Implementation | None = None
+    controller_plant: Plant | None = None
 
     def __post_init__(self) -> None:
         # each value may be in range and the pair still absurd: a loop 1e9 times slower than its
@@ -148,6 +154,21 @@ class Problem:
     def with_bandwidth(self, bandwidth_hz: float) -> Problem:
         """A copy with another target bandwidth, Hz."""
         return replace(self, target=replace(self.target, bandwidth_hz=bandwidth_hz))
+
+    @property
+    def law_plant(self) -> Plant:
+        """The plant the controller's law is built with: its own model, which a model error leaves nominal."""
+        return self.plant if self.controller_plant is None else self.controller_plant
+
+    def with_plant_errors(self, errors: Mapping[str, float]) -> Problem:
+        """The true plant off by relative ``errors`` (``{"stiffness": 0.1}`` is +10 %), the controller's model not.
+
+        The controller keeps the law it was designed with (:attr:`law_plant`):
+        a model error changes the plant it runs on, not its model-based blocks.
+        """
+        pl = self.plant
+        true = replace(pl, **{k: getattr(pl, k) * (1.0 + e) for k, e in errors.items()})
+        return replace(self, plant=true, controller_plant=self.law_plant)
 
     def ideal(self) -> Problem:
         """The same problem on the ideal continuous model (no ``[implementation]``): ``--ideal``."""

@@ -57,8 +57,12 @@ class Verification(ABC):
         """``(certificate, report)``: the passivity verdict of the tuned loop and its analysis report."""
 
     @abstractmethod
-    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
-        """Every scenario's stability margin and passivity figures, for the result (what held, and how closely)."""
+    def scenarios(self, r: Resolved, gains: Gains, checks: list[Check] | None = None) -> list[dict[str, Any]]:
+        """Every scenario's stability margin and passivity figures, for the result (what held, and how closely).
+
+        ``checks`` are the answer's verified checks: where they prove passivity in
+        every scenario already, it is not proved again.
+        """
 
     @abstractmethod
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
-from itertools import product
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
@@ -36,29 +35,14 @@ from ..model.gains import AddonGains, Gains
 from ..model.problem import Problem
 from ..units import TWO_PI
 from .constraints import Constraint, ConstraintKind, x_polys
-from .spec import ALPHA_KEYS, SCENARIO_KEYS, TuneSpec, check_free, default_bounds
+from .scenarios import PASSIVITY_FRACTION, STABILITY_DELTA, Scenario, robustness_of, scenarios_of
+from .spec import ALPHA_KEYS, TuneSpec, check_free, default_bounds
 from .tolerances import TOLERANCES
 
 REF_RTOL = TOLERANCES.reference
 REF_TOL_DB = TOLERANCES.reference_db
 SENSOR_WORDS = {"torque": "torque", "motor_velocity": "motor-velocity", "output_acceleration": "output-acceleration"}
 T = TypeVar("T")
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One variation of the problem that stability-type requirements must survive.
-
-    Attributes
-    ----------
-    name : str
-        For reports, e.g. ``"delay 2, stiffness -10 %"``; ``"nominal"`` for the problem itself.
-    problem : Problem
-        The problem with the varied plant and implementation.
-    """
-
-    name: str
-    problem: Problem
 
 
 @dataclass(frozen=True)
@@ -92,6 +76,14 @@ class Resolved:
     #: nodes (Hz) and weights of the mean over the noise band of ``noise_rms`` (:func:`~sea_tune.analysis.metrics.linear_band_nodes`)
     rms_hz: np.ndarray | None = None
     rms_w: np.ndarray | None = None
+    #: the relative model error the scenarios span (0: nominal; :func:`~sea_tune.tuning.scenarios.robustness_of`)
+    robustness: float = 0.0
+    #: Re Z >= this on the certified band in every scenario (N m s/rad; 0 unless robust)
+    passivity_floor: float = 0.0
+    #: every scenario's spectral radius <= 1 - this (0: stable only)
+    stability_delta: float = 0.0
+    #: the gains rounded to float32 must hold too (stable and passive in every scenario)
+    float32: bool = False
 
     @property
     def model(self) -> str:
@@ -142,39 +134,6 @@ def by_model(r: Resolved, ideal: T, implementation: T) -> T:
     return ideal if r.model == "ideal" else implementation  # the tuner's one question about the model (see above)
 
 
-def scenarios_of(problem: Problem, spec: TuneSpec) -> list[Scenario]:
-    """The nominal problem first, then every corner of ``spec.scenarios`` (see :class:`~sea_tune.tuning.spec.TuneSpec`)."""
-    table = dict(spec.scenarios or {})
-    impl = problem.implementation
-    if impl is None:
-        if "delay_samples" in table:
-            raise ParameterError("tune.scenarios.delay_samples needs the implementation model: add an [implementation] table, or drop --ideal")
-        if table:  # the ideal path poses and verifies the nominal plant only: refuse rather than certify less than it says
-            raise ParameterError(f"tune.scenarios ({', '.join(sorted(table))}) are tuned and certified on the implementation model "
-                                 "only: drop --ideal (or add an [implementation] table), or remove tune.scenarios")
-    elif "delay_samples" not in table:
-        table["delay_samples"] = (impl.delay_samples, impl.delay_samples + 1)  # robust to one more sample
-    axes = [(k, sorted(set(table[k]) | ({impl.delay_samples} if k == "delay_samples" else {0.0}))) for k in SCENARIO_KEYS if k in table]
-    out = [Scenario("nominal", problem)]
-    for corner in product(*[vals for _, vals in axes]):
-        setting = dict(zip([k for k, _ in axes], corner))
-        if all(setting[k] == (impl.delay_samples if k == "delay_samples" else 0.0) for k in setting):
-            continue  # the nominal problem itself
-        p = problem
-        words = []
-        for k, x in setting.items():
-            if k == "delay_samples":
-                if x != impl.delay_samples:
-                    words.append(f"delay {x}")
-                p = replace(p, implementation=p.implementation.with_delay(int(x)))
-            elif x:
-                words.append(f"{k} {100 * x:+g} %")
-                pl = p.plant
-                p = replace(p, plant=replace(pl, **{k: getattr(pl, k) * (1 + x)}))
-        out.append(Scenario(", ".join(words), p))
-    return out
-
-
 @dataclass(frozen=True)
 class _Posing:
     """What every constraint builder reads: the problem, the spec, the reference designs and the bands."""
@@ -196,6 +155,9 @@ class _Posing:
     hi_bw: float
     bw_words: str
     scenarios: list[Scenario]
+    robustness: float = 0.0
+    #: Re Z >= this on the certified band in every scenario, N m s/rad
+    passivity_floor: float = 0.0
 
     @property
     def below(self) -> str:
@@ -206,6 +168,9 @@ class _Posing:
     def where(self) -> str:
         """The scenarios a stability-type requirement holds in, in words."""
         scen = self.scenarios
+        if self.robustness > 0:
+            return (f" in {len(scen)} scenarios (the nominal plant and every corner of +-{100 * self.robustness:g} % inertia, "
+                    f"damping and stiffness, each with the problem's delay and one more sample)")
         return "" if len(scen) == 1 else f" in {len(scen)} scenarios ({'; '.join(x.name for x in scen)})"
 
 
@@ -282,8 +247,9 @@ def _passivity(ps: _Posing) -> list[Constraint]:
         return []
     if ps.sampled:
         fp = ps.problem.implementation.passivity_hz
-        return [Constraint(ConstraintKind.PASSIVITY, f"passive apparent impedance (Re Z >= 0 on 0-{fp:g} Hz){ps.where}", "zr", "zd2",
-                           0.0, ">=", 0.0, fp)]
+        m = ps.passivity_floor
+        return [Constraint(ConstraintKind.PASSIVITY, f"passive apparent impedance (Re Z >= {m:.3g} on 0-{fp:g} Hz){ps.where}", "zr", "zd2",
+                           m, ">=", 0.0, fp)]
     return [Constraint(ConstraintKind.PASSIVITY, f"passive apparent impedance (Re Z >= 0 at all frequencies){ps.where}", "zr", "zd2",
                        0.0, ">=", 0.0, math.inf)]
 
@@ -336,7 +302,9 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     top = problem.implementation.nyquist_hz * (1 - 1e-6) if sampled else math.inf
     h_ref_gains, h_ref, bw = _torque_budget_design(problem, controller, spec, free, ref_gains, ref_cl, ref_bw, target, top)
     lo_bw, hi_bw, bw_words, omega0 = _bandwidth_window(bw, spec.bandwidth_rtol)
-    ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen)
+    rob = robustness_of(problem, spec)
+    floor = _passivity_floor(controller, scen, ref_gains) if rob > 0 and spec.passive else 0.0
+    ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen, rob, floor)
     cons = [c for build in CONSTRAINT_BUILDERS for c in build(ps)]
 
     f0 = omega0 / TWO_PI
@@ -347,7 +315,18 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     grid = np.logspace(math.log10(f0) - 3, hi_grid, 5 * spec.grid_per_decade + 1)
     obj, obj_w = log_band_nodes(spec.impedance_band_hz or problem.analysis.impedance_band_hz)
     return Resolved(controller, problem, spec, free, fixed, start, bounds, cons, omega0, ref_gains, ref_src, noise_ref, obj, grid, scen,
-                    h_ref_gains, obj_w, pen_hz, pen_w, rms_hz, rms_w)
+                    h_ref_gains, obj_w, pen_hz, pen_w, rms_hz, rms_w, rob, floor, STABILITY_DELTA if rob > 0 else 0.0, rob > 0)
+
+
+def _passivity_floor(controller: Controller, scen: list[Scenario], ref_gains: Gains) -> float:
+    """The robust passivity margin, N m s/rad: :data:`~sea_tune.tuning.scenarios.PASSIVITY_FRACTION` of the
+    reference's smallest Re Z on the certified band over every scenario (a dense float grid), or 0 where the
+    reference itself is not passive in some scenario."""
+    lows = []
+    for sc in scen:
+        cl = closed_loop(controller, sc.problem, ref_gains)
+        lows.append(cl.min_re_z(0.0, sc.problem.implementation.passivity_hz)[0] if cl.stable else -math.inf)
+    return PASSIVITY_FRACTION * max(0.0, min(lows))
 
 
 def _reference_bandwidth(ref_cl: Any, controller: Controller, problem: Problem, ref_src: str) -> float:

@@ -76,6 +76,12 @@ class TuneResult:
     objective_parts: dict[str, float] | None = None
     #: every scenario's stability margin and passivity figures for ``gains`` (see :meth:`Verification.scenarios`)
     scenarios: list[dict[str, Any]] = field(default_factory=list)
+    #: what is proved over the model-error box and what is sampled inside it (None: ``tune.robustness = 0``;
+    #: see :func:`sea_tune.tuning.robust.box_record`)
+    robustness: dict[str, Any] | None = None
+    #: the largest excess of the tuned |Z| over the reference's in the impedance band, and where
+    #: (:func:`sea_tune.tuning.robust.impedance_excess`); None without gains
+    impedance_excess: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", Status(self.status))
@@ -106,6 +112,9 @@ class TuneResult:
             implementation=self.implementation,
             scenarios=self.scenarios,
         )
+        if self.robustness is not None:  # absent for a nominal design
+            base["robustness"] = self.robustness
+        base["impedance_excess"] = self.impedance_excess
         return json_safe(base)
 
     @classmethod
@@ -134,6 +143,8 @@ class TuneResult:
             implementation=d.get("implementation"),
             objective_parts=d.get("objective_parts"),
             scenarios=list(d.get("scenarios", [])),
+            robustness=d.get("robustness"),
+            impedance_excess=d.get("impedance_excess"),
         )
 
     def to_json(self) -> str:

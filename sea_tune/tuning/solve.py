@@ -38,10 +38,11 @@ from .constraints import BANDWIDTH_KINDS, Constraint, ConstraintKind
 from .formulation import Resolved, RunOptions, gains_at, objective_parts, objective_value, resolve
 from .loop import LoopResult, binding, run
 from .result import TuneResult
+from .robust import CHECK_WORDS, box_record, impedance_excess, reference_scenario_note, run_scenarios
 from .spec import TuneSpec, spec_from_problem
 from .starts import start_points, values_from_log
 from .tolerances import TOLERANCES
-from .verify import verification
+from .verify import check_all, verification
 
 
 def solve(
@@ -101,8 +102,15 @@ def solve(
         sp = replace(sp, bandwidth_hz=bandwidth_hz)
     r = resolve(prob, ctrl, sp)
     opts = _run_options(r, warm_start, warm_cuts, start_part)
-    out, info = _run_chain(r, opts, nlp_cache)
+    out, info = _run(r, opts, nlp_cache)
     return _finish(r, out, info, t0)
+
+
+def _run(r: Resolved, opts: RunOptions, nlp_cache: NLPCache | None) -> tuple[LoopResult, dict[str, Any]]:
+    """The solve's chain (:func:`_run_chain`); robust, its scenarios posed in rounds, the worst violated first."""
+    if r.robustness > 0:
+        return run_scenarios(r, opts, lambda rp, o: _run_chain(rp, o, nlp_cache), check_all)
+    return _run_chain(r, opts, nlp_cache)
 
 
 def _run_options(r: Resolved, warm_start: TuneResult | Mapping[str, float] | None, warm_cuts: Mapping[str, Sequence[float]] | None,
@@ -253,6 +261,9 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
         msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
     msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
             "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
+    if r.robustness > 0:
+        msg += (f" The design must also hold at every corner of +-{100 * r.robustness:g} % inertia, damping and stiffness; "
+                "a smaller tune.robustness (--robustness; 0 is the nominal design) relaxes that.")
     return Status.INFEASIBLE, msg
 
 
@@ -285,6 +296,8 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
     prob, ctrl = r.problem, r.controller
     ref_rep = summarize(closed_loop(ctrl, prob, r.reference_gains), prob, prove_bandwidth=True)
     ref_note = "" if ref_rep.passive else f" Note: the reference ({r.reference_source}) is NOT passive: {ref_rep.passivity}."
+    if ref_rep.passive and r.robustness > 0:
+        ref_note = reference_scenario_note(r)
     spec_d = r.spec.to_dict()
     words = {c.name: c.words for c in r.constraints}
     values = out.values if out.values is not None else out.uncertified
@@ -299,7 +312,7 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
         checks = out.checks if out.checks is not None else ver.check_all(r, gains)[0]
         checks_d = [_check_dict(c, words) for c in checks]
         cert, rep = ver.certify(r, gains)
-        scen = ver.scenarios(r, gains)
+        scen = ver.scenarios(r, gains, checks if out.values is not None else None)
     if out.values is not None:
         bind = binding(r, checks, out.values, info.get("constant", []))
         status = Status.OPTIMAL if cert.passive or not r.spec.passive else Status.NOT_CERTIFIED
@@ -316,8 +329,10 @@ def _finish(r: Resolved, out: LoopResult, info: dict[str, Any], t0: float) -> Tu
         status, msg = out.status, f"{out.message} Reference: {r.reference_source}.{ref_note}"
     impl = None if prob.implementation is None else prob.implementation.to_dict()
     parts = None if gains is None else objective_parts(r, gains)
+    box = None if gains is None else box_record(r, gains)
     return TuneResult(status, ctrl.name, gains, rep, None if parts is None else sum(parts.values()), bind, checks_d, cert,
-                      ref_rep, r.reference_source, _clean(info), time.perf_counter() - t0, msg, spec_d, impl, parts, scen)
+                      ref_rep, r.reference_source, _clean(info), time.perf_counter() - t0, msg, spec_d, impl, parts, scen,
+                      _clean(box) if box is not None else None, None if gains is None else impedance_excess(r, gains))
 
 
 def _stability_words(scen: list[dict[str, Any]]) -> str:
@@ -330,7 +345,7 @@ def _stability_words(scen: list[dict[str, Any]]) -> str:
 
 
 def _check_dict(c: Check, words: Mapping[str, str]) -> dict[str, Any]:
-    return {"name": c.name, "requirement": words.get(c.name, c.name), "ok": c.ok, "slack": c.slack}
+    return {"name": c.name, "requirement": words.get(c.name, CHECK_WORDS.get(c.name, c.name)), "ok": c.ok, "slack": c.slack}
 
 
 def _clean(info: dict[str, Any]) -> dict[str, Any]:

@@ -27,6 +27,8 @@ METHODS = ("auto", "nlp", "convex")
 BUDGETS = ("reference", "problem")
 #: the keys of tune.scenarios: whole samples of delay, and relative plant errors
 SCENARIO_KEYS = ("delay_samples", "inertia", "damping", "stiffness")
+#: the largest tune.robustness: a model error of +-50 % is a different actuator, not an error
+MAX_ROBUSTNESS = 0.5
 MAX_SCENARIO_DELAY = 100  # as implementation.delay_samples: the loop's degree grows with the delay
 
 
@@ -160,6 +162,17 @@ class TuneSpec:
         from: ``"reference"`` (default), a reference design at the target
         bandwidth (see :func:`sea_tune.design.reference.reference_design`);
         ``"problem"``, the reference design at the problem's own target.
+    robustness : float, optional
+        The relative error of the plant model (0.1 is +-10 %) that the design
+        must survive (see :mod:`sea_tune.tuning.robust`): stable and passive on
+        the certified band, with a passivity margin, at every corner of
+        +-robustness in inertia, damping and stiffness with the problem's
+        delay and one more sample, every mode decaying by at least
+        ``STABILITY_DELTA`` per sample, and all of it again with the gains
+        rounded to float32. Default: 0.1 on the implementation model (0 with
+        ``tune.scenarios``, which then say what to survive); 0 is today's
+        nominal design (the problem's delay and one more sample only). The
+        ideal model takes 0 only.
     """
 
     free: tuple[str, ...] | None = None
@@ -186,6 +199,7 @@ class TuneSpec:
     scenarios: Mapping[str, Sequence[float]] | None = None
     delay_margin_ms: float | None = None
     budgets: str = "reference"
+    robustness: float | None = None
 
     def __post_init__(self) -> None:
         # each group checks and normalises its fields in place (a frozen dataclass: object.__setattr__)
@@ -271,6 +285,15 @@ class TuneSpec:
             object.__setattr__(self, "delay_margin_ms", v.positive("tune.delay_margin_ms", self.delay_margin_ms))
         if self.scenarios is not None:
             object.__setattr__(self, "scenarios", _scenarios(self.scenarios))
+        if self.robustness is not None:
+            rob = v.real("tune.robustness", self.robustness)
+            if not 0.0 <= rob <= MAX_ROBUSTNESS:
+                raise ParameterError(f"tune.robustness is a relative model error from 0 (nominal) to {MAX_ROBUSTNESS:g} "
+                                     f"(+-{100 * MAX_ROBUSTNESS:g} %), got {self.robustness!r}; 0.1 is +-10 %")
+            if rob > 0 and self.scenarios is not None:
+                raise ParameterError("give tune.robustness or tune.scenarios, not both: robustness is the box of plant errors "
+                                     "(its corners are the scenarios); set tune.robustness = 0 to keep your own tune.scenarios")
+            object.__setattr__(self, "robustness", rob)
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str = "[tune]") -> TuneSpec:

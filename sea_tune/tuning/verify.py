@@ -99,7 +99,7 @@ class ExactVerification(Verification):
         loop = build_closed_loop(r.controller, r.problem, gains)
         return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)  # the exact certificate, which the summary reuses
 
-    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
+    def scenarios(self, r: Resolved, gains: Gains, checks: list[Check] | None = None) -> list[dict[str, Any]]:
         loop = build_closed_loop(r.controller, r.problem, gains)
         poles = loop.poles()
         slowest = float(np.max(poles.real)) if poles.size else -math.inf

@@ -25,6 +25,7 @@ from ..units import TWO_PI
 from .check import Check, Verification, verify_integral
 from .constraints import Constraint, sampled_quantities
 from .formulation import Resolved
+from .robust import float32_check, stability_margin_check
 
 #: proofs that need more than this many expansions count as not met (reported, never guessed)
 PROOF_BUDGET = 3000
@@ -47,12 +48,16 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     checks += [verify_integral(c, r, gains, loops[0]) for c in r.constraints if c.integral]
     if r.spec.delay_margin_ms is not None:
         checks.append(_delay_margin(r, loops[0]))
+    if r.stability_delta > 0 and stable:
+        checks.append(stability_margin_check(r, loops))
     if not stable or not all(c.ok for c in checks):
         return checks, stable
     out = []
     for c in cons:
         proofs = [verify_sampled(c, lp, ref, screen=sc) for lp, sc in zip(targets[c.name], screens[c.name])]
         out.append(_merge(c.name, proofs))
+    if r.float32 and all(c.ok for c in out):  # the gains the firmware holds, proved again (only for an answer)
+        checks.append(float32_check(r, gains))
     return out + checks[len(cons):], stable
 
 
@@ -230,20 +235,34 @@ class SampledVerification(Verification):
         loop = closed_loop(r.controller, r.problem, gains)
         return loop.passivity(), summarize(loop, r.problem, prove_bandwidth=True)
 
-    def scenarios(self, r: Resolved, gains: Gains) -> list[dict[str, Any]]:
+    def scenarios(self, r: Resolved, gains: Gains, checks: list[Check] | None = None) -> list[dict[str, Any]]:
+        # Re Z >= floor >= 0 proved in every scenario on the certified band (the passivity constraint's check):
+        # passive there, proved; the figures then come from the same dense float grid the verdict reports
+        # (robust results only: a nominal one's figures stay those of its own passivity proof, as they were)
+        proved = r.robustness > 0 and any(c.name == "passivity" and c.ok for c in checks or ()) and all(c.ok for c in checks or ())
         out = []
         for sc in r.scenarios:
             loop = SampledLoop(r.controller, sc.problem, gains)
-            pas = loop.passivity()
+            if proved and loop.stable:
+                m, at = loop.min_re_z(0.0, sc.problem.implementation.passivity_hz)
+                passive = True
+            else:
+                pas = loop.passivity()
+                passive, m, at = pas.passive, pas.min_re_z, pas.min_re_z_hz
             out.append({"name": sc.name, "stable": loop.stable, "spectral_radius": loop.spectral_radius(),
-                        "max_pole_real_rad_s": None, "passive": pas.passive, "min_re_z": pas.min_re_z,
-                        "min_re_z_hz": pas.min_re_z_hz})
+                        "max_pole_real_rad_s": None, "passive": passive, "min_re_z": m, "min_re_z_hz": at})
         return out
 
     def words(self, r: Resolved, cert: Any) -> tuple[str, str]:
         impl = r.problem.implementation
-        verified = (f"every constraint proved on the sampled loop ({impl.sample_hz:g} Hz, "
-                    f"{len(r.scenarios)} scenario(s): {'; '.join(sc.name for sc in r.scenarios)})")
+        if r.robustness > 0:
+            n = impl.delay_samples
+            where = (f"{len(r.scenarios)} scenarios: the nominal plant and every corner of +-{100 * r.robustness:g} % inertia, "
+                     f"damping and stiffness, at delay {n} and {n + 1}; spectral radius <= 1 - {r.stability_delta:g}; "
+                     "the float32-rounded gains too")
+        else:
+            where = f"{len(r.scenarios)} scenario(s): {'; '.join(sc.name for sc in r.scenarios)}"
+        verified = f"every constraint proved on the sampled loop ({impl.sample_hz:g} Hz, {where})"
         above = "" if cert.first_nonpassive_hz is None else f"; it stops holding at {cert.first_nonpassive_hz:.4g} Hz"
         passive = f"passive on 0-{cert.band_hz[1]:g} Hz (proved{above})" if cert.passive else "not passive (passivity not required)"
         return verified, passive

@@ -23,6 +23,8 @@ CASES: dict[str, tuple[list[str], bool]] = {
     "export_pd_dob": (["export", "--controller", "pd-dob", "--format", "json"], True),
     "simulate_impact_fsfm": (["simulate", "impact", "--controller", "fsfm", "--json"], True),
     "solve_cpid": (["solve", "--controller", "cpid", "--json"], False),
+    # the nominal design (robustness 0): recorded before the robust default became the default (issue 16)
+    "solve_cpid_nominal": (["solve", "--controller", "cpid", "--robustness", "0", "--json"], False),
     "solve_cpid_ideal": (["solve", "--controller", "cpid", "--ideal", "--json"], False),
     "solve_pd_dob": (["solve", "--controller", "pd-dob", "--json"], False),
     "solve_vallery": (["solve", "--problem", str(ROOT / "problems" / "vallery_counterexample.toml"), "--json"], False),

@@ -10,7 +10,7 @@ import numpy as np
 from ....analysis.fractions import loop_fractions
 from ....analysis.sampled import SampledLoop
 from ....analysis.series import hold as _hold
-from ....exact.discrete import cayley_delta
+from ....exact.discrete import binomial_substitute, cayley_delta
 from ....exact.poly import routh_column
 from ....model.implementation import DiscreteLaw, SampledOps
 from ....model.zoh import discrete_char_poly, zoh_plant_delta
@@ -86,7 +86,7 @@ class SampledTerms(Terms):
             p = sc.problem
             impl = p.implementation
             ops = SampledOps(impl, delta=True)  # built in w = z - 1: no cancellation near z = 1
-            law = DiscreteLaw.from_paths(ctrl.blocks(p.plant, g, ops), ops.T, impl.delay_samples)
+            law = DiscreteLaw.from_paths(ctrl.blocks(p.law_plant, g, ops), ops.T, impl.delay_samples)
             a, nd, nq = zoh_plant_delta(p.plant, impl.period_s)
             polys = {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}
             self.scen.append((p, law, polys, (a, nd, nq)))
@@ -182,9 +182,12 @@ class SampledTerms(Terms):
         and the Routh entries of a stable loop are not vanishingly small.
         """
         out: list[Any] = []
+        delta = self.r.stability_delta
         for p, law, _, (a, nd, nq) in self.scen:
             k = p.plant.stiffness
             char = discrete_char_poly(law, (a, nd, nq), k, delta=True)
+            if delta > 0:  # roots inside |z| < 1 - delta: the polynomial of z' = z / (1 - delta), w = (1 - delta) w' - delta
+                char = binomial_substitute(char, [-delta, 1 - delta], [1])
             w0 = self.r.omega0 * p.implementation.period_s / 2
             w = [c * w0**i for i, c in enumerate(cayley_delta(char))]
             monic = [c / w[-1] for c in w]
