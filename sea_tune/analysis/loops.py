@@ -29,6 +29,8 @@ from ..model.problem import Problem
 from ..units import TWO_PI
 from . import metrics
 from .margins import Margins, margins_from_loop
+from .step import StepInfo, StepMethods, StepResponse, StepSystem
+from .step_systems import ideal_system
 
 if TYPE_CHECKING:
     import control
@@ -230,6 +232,14 @@ class Loop(Protocol):
 
     def tf(self, which: str) -> Any: ...
 
+    def step(self, t_s: Any = None) -> StepResponse:
+        """Torque's response to a unit step of ``tau_d`` at ``t_s`` (s), exact between samples too."""
+        ...
+
+    def step_info(self, settling_band: float = 0.02) -> StepInfo:
+        """The step response's figures: overshoot, rise, settling and peak times, steady-state error."""
+        ...
+
 
 @dataclass(frozen=True)
 class Rational:
@@ -279,7 +289,7 @@ class Rational:
 
 
 @dataclass(frozen=True)
-class ClosedLoop:
+class ClosedLoop(StepMethods):
     """The ideal continuous loop of one controller: H, Z and a noise sensitivity per used sensor.
 
     A :class:`Loop`. Its metrics are exact where they can be: stability by
@@ -309,6 +319,11 @@ class ClosedLoop:
             return self.T[which[2:]].tf()
         valid = ["H", "Z"] + [f"T_{s}" for s in self.T]
         raise ParameterError(f"unknown transfer function {which!r}; valid are {valid}")
+
+    @cached_property
+    def step_system(self) -> StepSystem:
+        """H's step response, exact at every time (:func:`~sea_tune.analysis.step_systems.ideal_system`)."""
+        return ideal_system(self.polys.h_num, self.polys.h_den, self.H.dc_gain)
 
     @cached_property
     def _exact(self) -> ClosedLoopPolys:

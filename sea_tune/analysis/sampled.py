@@ -60,6 +60,8 @@ from .margins import Margins, margins_from_loop
 from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonance_peak_db_numeric
 from .search import zoom_first
 from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
+from .step import StepMethods, StepSystem
+from .step_systems import sampled_system
 
 __all__ = ["Margins", "PROOFS", "SampledLoop", "SampledPassivity", "SampledResponse"]
 
@@ -134,7 +136,7 @@ class SampledPassivity:
     reason: str
 
 
-class SampledLoop:
+class SampledLoop(StepMethods):
     """A controller's sampled-data loop on a problem's plant, at the problem's implementation.
 
     A :class:`~sea_tune.analysis.loops.Loop`: its responses hold below the
@@ -215,6 +217,12 @@ class SampledLoop:
         k = self.plant.stiffness
         law = self.law
         return z ** (-law.delay_samples) * (k * ev(nd) * ev(law.nums["t"]) + ev(nq) * ev(law.nums["q"])) / (ev(a) * ev(law.den))
+
+    @cached_property
+    def step_system(self) -> StepSystem:
+        """The spring torque's step response: the recursion at the samples, the held plant between (:mod:`.step_systems`)."""
+        law = self.controller.discrete_law(self.plant, self.gains, self.impl, delta=True)
+        return sampled_system(law, self.plant, self.dc_values["H"])
 
     @cached_property
     def dc_values(self) -> dict[str, float]:

@@ -62,6 +62,13 @@ class LoopSummary:
         loop broken at the motor torque; ``delay_ms`` is 0 for an unstable loop.
     response : dict or None
         With ``analyze(..., response=N)``: H and Z on a log grid.
+    step : dict
+        The torque's response to a unit step of ``tau_d`` on the model in use
+        (:class:`~sea_tune.analysis.step.StepInfo`): ``overshoot_pct``,
+        ``rise_time_ms`` (10-90 %), ``settling_time_ms`` (within
+        ``settling_band`` of the final value), ``peak_time_ms``,
+        ``steady_state_error``, ``undershoot_pct``; on the implementation
+        model, of the continuous spring torque, between samples too.
     """
 
     name: str
@@ -86,6 +93,7 @@ class LoopSummary:
     response: dict[str, Any] | None = None
     bandwidth_check: str = "roots"
     resonance_peak_check: str = "roots"
+    step: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: non-finite floats become ``None``."""
@@ -95,7 +103,8 @@ class LoopSummary:
         return json_safe(d)
 
 
-def summarize(loop: Loop, problem: Problem, *, response: int | None = None, prove_bandwidth: bool = False) -> LoopSummary:
+def summarize(loop: Loop, problem: Problem, *, response: int | None = None, prove_bandwidth: bool = False,
+              settling_band: float = 0.02) -> LoopSummary:
     """All metrics of a loop, with its passivity verdict (exact, or proved on the band).
 
     Parameters
@@ -110,6 +119,8 @@ def summarize(loop: Loop, problem: Problem, *, response: int | None = None, prov
     prove_bandwidth : bool
         Prove the sampled loop's bandwidth (:meth:`Loop.checked_bandwidth_hz`, about 0.1-0.2 s a loop): the
         tuner's results do; the analysis of nine loops gives the float figure and says it is sampled.
+    settling_band : float
+        The step's settling band, a fraction of the final value in (0, 1) (:meth:`Loop.step_info`).
 
     The summary says how its bandwidth and peak were found (``bandwidth_check``, ``resonance_peak_check``):
     ``"roots"`` (the ideal loop's, from every real root of a polynomial, no grid), ``"proved"`` (no
@@ -147,6 +158,7 @@ def summarize(loop: Loop, problem: Problem, *, response: int | None = None, prov
         response=None if response is None else loop.response(loop.log_grid_hz(response)).to_dict(("H", "Z")),
         bandwidth_check=bw_check,
         resonance_peak_check=loop.figures_found_by,
+        step=loop.step_info(settling_band).to_dict(),
     )
 
 

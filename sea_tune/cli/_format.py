@@ -55,6 +55,29 @@ def format_reports(reports: Sequence[Any]) -> str:
     return "\n".join(out)
 
 
+def parse_fraction(flag: str, text: str) -> float:
+    """A command-line settling band: a number in (0, 1), else a one-line user error naming ``flag``."""
+    from ..analysis.step import check_settling_band
+    from ..errors import SeaTuneError
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise SeaTuneError(f"{flag} must be a number in (0, 1), e.g. 0.02 for 2 %, got {text!r}") from None
+    return check_settling_band(value, flag)
+
+
+def format_steps(reports: Sequence[Any]) -> str:
+    """The step figures of :class:`~sea_tune.analysis.summary.LoopSummary` objects, one row each."""
+    head = ["controller", "overshoot %", "rise ms", "settling ms", "peak ms", "ss error", "undershoot %"]
+    keys = [("overshoot_pct", ".3g"), ("rise_time_ms", ".3g"), ("settling_time_ms", ".4g"), ("peak_time_ms", ".3g"),
+            ("steady_state_error", ".3g"), ("undershoot_pct", ".3g")]
+    rows = [[r.name] + [fmt(r.step.get(k), spec) for k, spec in keys] for r in reports]
+    widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
+    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(head), line(["-" * w for w in widths])] + [line(r) for r in rows]) + "\n"
+
+
 def format_solve(res: Any) -> str:
     """Readable summary of a :class:`~sea_tune.tuning.result.TuneResult`, next to its reference."""
     out = [f"sea-tune solve {res.controller}: status {res.status}"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from .._validate import within
+from ..analysis.step import check_settling_band
 from ..analysis.summary import AnalysisResult, summarize
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
@@ -13,7 +14,7 @@ from .rules import base_controller, closed_loop
 
 
 def analyze(problem: Problem | str | None = None, controllers: Iterable[str] | None = None, *,
-            ideal: bool = False, response: int | None = None) -> AnalysisResult:
+            ideal: bool = False, response: int | None = None, settling_band: float = 0.02) -> AnalysisResult:
     """Analyse controllers on a problem with their analytic (or reference) gains.
 
     Parameters
@@ -29,6 +30,8 @@ def analyze(problem: Problem | str | None = None, controllers: Iterable[str] | N
         the problem's ``[implementation]`` table.
     response : int, optional
         Also tabulate H and Z at this many log-spaced frequencies per controller.
+    settling_band : float
+        The band of every step response's settling time, a fraction of its final value in (0, 1).
 
     Raises
     ------
@@ -41,6 +44,7 @@ def analyze(problem: Problem | str | None = None, controllers: Iterable[str] | N
         if isinstance(response, bool) or not isinstance(response, int) or response < 2:
             raise ParameterError(f"response must be a number of frequencies >= 2, got {response!r}")
         within("response", response, "response_points")
+    band = check_settling_band(settling_band)
     explicit = controllers is not None
     names = list(controllers) if explicit else list(PAPER_CONTROLLERS)
     ctrls = [CONTROLLERS.get(n) or get_controller(n) for n in names]
@@ -53,7 +57,7 @@ def analyze(problem: Problem | str | None = None, controllers: Iterable[str] | N
             skipped[c.name] = msg
             continue
         try:
-            out.append(summarize(closed_loop(c, prob), prob, response=response))
+            out.append(summarize(closed_loop(c, prob), prob, response=response, settling_band=band))
         except UnattainableTargetError as exc:
             if explicit:
                 raise
