@@ -30,7 +30,7 @@ from ..units import TWO_PI
 from . import metrics
 from .margins import Margins, margins_from_loop
 from .step import StepInfo, StepMethods, StepResponse, StepSystem
-from .step_systems import ideal_system
+from .step_systems import StepParts, ideal_parts, ideal_system
 
 if TYPE_CHECKING:
     import control
@@ -324,6 +324,11 @@ class ClosedLoop(StepMethods):
     def step_system(self) -> StepSystem:
         """H's step response, exact at every time (:func:`~sea_tune.analysis.step_systems.ideal_system`)."""
         return ideal_system(self.polys.h_num, self.polys.h_den, self.H.dc_gain)
+
+    @cached_property
+    def step_parts(self) -> StepParts:
+        """:attr:`step_system` in exact rationals, for :func:`~sea_tune.analysis.step_proof.prove_step`."""
+        return ideal_parts(self._exact.h_num, self._exact.h_den, self.step_system)
 
     @cached_property
     def _exact(self) -> ClosedLoopPolys:

@@ -61,7 +61,7 @@ from .metrics import bandwidth_numeric, noise_rms_numeric, peak_numeric, resonan
 from .search import zoom_first
 from .series import ArbPlant, hold, hold_point_series, make_expansion, z_poly_series, z_series_at
 from .step import StepMethods, StepSystem
-from .step_systems import sampled_system
+from .step_systems import StepParts, sampled_parts, sampled_system
 
 __all__ = ["Margins", "PROOFS", "SampledLoop", "SampledPassivity", "SampledResponse"]
 
@@ -223,6 +223,11 @@ class SampledLoop(StepMethods):
         """The spring torque's step response: the recursion at the samples, the held plant between (:mod:`.step_systems`)."""
         law = self.controller.discrete_law(self.plant, self.gains, self.impl, delta=True)
         return sampled_system(law, self.plant, self.dc_values["H"])
+
+    @cached_property
+    def step_parts(self) -> StepParts:
+        """:attr:`step_system` in exact rationals, for :func:`~sea_tune.analysis.step_proof.prove_step`."""
+        return sampled_parts(self.controller.discrete_law(self.plant, self.gains, self.impl, exact=True, delta=True), self.plant)
 
     @cached_property
     def dc_values(self) -> dict[str, float]:

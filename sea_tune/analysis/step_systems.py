@@ -24,38 +24,58 @@ from typing import Any
 
 import numpy as np
 
+from ..exact.rational import Q
 from ..model.implementation import DiscreteLaw
 from ..model.plant import Plant
 from .step import MAX_KNOTS, StepSystem, expm
 
-__all__ = ["SampledMatrices", "ideal_system", "plant_matrices", "sampled_matrices", "sampled_system"]
+__all__ = ["SampledMatrices", "StepParts", "ideal_parts", "ideal_system", "plant_matrices", "sampled_matrices",
+           "sampled_parts", "sampled_system"]
 
 #: knots the ideal loop's horizon aims at (its knot spacing is free: the recursion is exact)
 IDEAL_KNOTS = 4000
 
 
+def _scale(den: Sequence[float]) -> float:
+    """The time scale that balances ``den``'s coefficients: the geometric mean of its roots' magnitudes, rad/s."""
+    n = len(den) - 1
+    return abs(den[0] / den[-1]) ** (1.0 / n) if n > 0 and den[0] != 0 else 1.0
+
+
+def _canonical(num: Sequence[Any], den: Sequence[Any], w0: Any, zero: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+    """``(Ac, Bc, Cc, Dc)`` of ``num(s)/den(s)`` (ascending): controllable canonical form in ``sigma = s / w0``, in t.
+
+    Generic in the number type (floats, or exact rationals with an exact ``w0``).
+    """
+    n = len(den) - 1
+    lead = den[-1] * w0**n
+    d = [c * w0**i / lead for i, c in enumerate(den)]  # monic in sigma
+    nm = [zero] * (n + 1)
+    for i, c in enumerate(list(num)[: n + 1]):
+        nm[i] = c * w0**i / lead
+    dd = nm[n]
+    a = np.full((n, n), zero, dtype=object)
+    for i in range(n - 1):
+        a[i, i + 1] = zero + 1
+    b = np.full(n, zero, dtype=object)
+    if n:
+        a[-1, :] = [-x for x in d[:n]]
+        b[-1] = zero + 1
+    return a * w0, b * w0, np.array([nm[i] - dd * d[i] for i in range(n)], dtype=object), dd  # d/dt = w0 d/d(w0 t)
+
+
+def _trim(p: Sequence[Any]) -> list[Any]:
+    out = list(p)
+    while len(out) > 1 and out[-1] == 0:
+        out.pop()
+    return out
+
+
 def ideal_system(h_num: Sequence[float], h_den: Sequence[float], dc_gain: float) -> StepSystem:
     """The continuous loop ``h_num(s) / h_den(s)`` (ascending) under a unit step, exact between knots."""
-    den = [float(c) for c in h_den]
-    num = [float(c) for c in h_num]
-    while len(den) > 1 and den[-1] == 0.0:
-        den.pop()
+    den = _trim([float(c) for c in h_den])
     n = len(den) - 1
-    w0 = abs(den[0] / den[-1]) ** (1.0 / n) if n > 0 and den[0] != 0 else 1.0  # geometric mean of |poles|
-    d = np.array([c * w0**i for i, c in enumerate(den)]) / (den[-1] * w0**n)  # monic in sigma = s / w0
-    nm = np.zeros(n + 1)
-    for i, c in enumerate(num[: n + 1]):
-        nm[i] = c * w0**i / (den[-1] * w0**n)
-    D = nm[n]
-    r = nm[:n] - D * d[:n]
-    a = np.zeros((n, n))  # controllable canonical form in sigma
-    if n:
-        a[:-1, 1:] = np.eye(n - 1)
-        a[-1, :] = -d[:n]
-    b = np.zeros(n)
-    if n:
-        b[-1] = 1.0
-    ac, bc = w0 * a, w0 * b  # back to t: d/dt = w0 d/d(w0 t)
+    ac, bc, cc, dc = (np.asarray(x, float) for x in _canonical([float(c) for c in h_num], den, _scale(den), 0.0))
     poles = np.linalg.eigvals(ac) if n else np.zeros(0)
     slow = float(np.min(-poles.real)) if n else 1.0
     fast = float(np.max(np.abs(poles))) if n else 1.0
@@ -64,8 +84,56 @@ def ideal_system(h_num: Sequence[float], h_den: Sequence[float], dc_gain: float)
     aug = np.zeros((n + 1, n + 1))
     aug[:n, :n], aug[:n, n] = ac, bc
     e = expm(aug * h)
-    return StepSystem(M=e[:n, :n], v=e[:n, n], Ac=ac, Bc=bc, Cc=r, Dc=float(D), P=np.eye(n), F=np.zeros(n),
+    return StepSystem(M=e[:n, :n], v=e[:n, n], Ac=ac, Bc=bc, Cc=cc, Dc=float(dc), P=np.eye(n), F=np.zeros(n),
                       g=1.0, h=h, dc_gain=dc_gain)
+
+
+@dataclass(frozen=True, eq=False)
+class StepParts:
+    """A :class:`~sea_tune.analysis.step.StepSystem` in exact rationals, in the float one's coordinates (for proofs).
+
+    ``Ac``, ``Bc``, ``Cc`` (object arrays), ``Dc`` and the knot spacing ``h`` are exact; the knots'
+    recursion needs ``Phi = exp(Ac h)`` and ``Gamma``, which :meth:`assemble` takes in any number type.
+    """
+
+    Ac: np.ndarray
+    Bc: np.ndarray
+    Cc: np.ndarray
+    Dc: Any
+    P: np.ndarray
+    h: Any
+    law: DiscreteLaw | None
+    stiffness: Any
+
+    def assemble(self, phi: np.ndarray, gam: np.ndarray, zero: Any, conv: Any = None) -> SampledMatrices:
+        """``M, v, F, g`` from ``Phi``, ``Gamma`` (arrays of ``zero``'s type; ``conv`` maps an exact rational to it)."""
+        if self.law is None:  # the ideal loop: the whole loop is the continuous part, its input the step
+            n = phi.shape[0]
+            return SampledMatrices(phi, gam, np.full(n, zero, dtype=object), zero + 1)
+        conv = conv if conv is not None else type(zero)
+        law = DiscreteLaw(self.law.period_s, self.law.delay_samples, self.law.paths, [conv(c) for c in self.law.den],
+                          {k: [conv(c) for c in v] for k, v in self.law.nums.items()})
+        return sampled_matrices(law, phi, gam, conv(self.stiffness), zero)
+
+
+def ideal_parts(h_num: Sequence[Any], h_den: Sequence[Any], sys: StepSystem) -> StepParts:
+    """:func:`ideal_system`'s realisation in exact rationals (``h_num``, ``h_den`` exact), at ``sys``'s scale and knots."""
+    den = _trim(h_den)
+    w0 = Q(_scale([float(c) for c in den]))
+    ac, bc, cc, dc = _canonical(list(h_num), den, w0, Q(0))
+    return StepParts(ac, bc, cc, dc, np.eye(len(den) - 1), Q(sys.h), None, None)
+
+
+def sampled_parts(law: DiscreteLaw, plant: Plant) -> StepParts:
+    """:func:`sampled_system` in exact rationals: ``law`` the exact delta-basis law, the plant's exact parameters."""
+    j, b, k = Q(plant.inertia), Q(plant.damping), Q(plant.stiffness)
+    zero = Q(0)
+    ac = np.array([[zero, Q(1)], [-k / j, -b / j]], dtype=object)
+    n = 2 + (len(_trim(law.den)) - 1) + law.delay_samples
+    p = np.zeros((2, n))
+    p[0, 0] = p[1, 1] = 1.0
+    return StepParts(ac, np.array([zero, 1 / j], dtype=object), np.array([k, zero], dtype=object), zero, p,
+                     Q(law.period_s), law, k)
 
 
 def plant_matrices(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
