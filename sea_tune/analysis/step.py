@@ -47,7 +47,8 @@ from .. import _validate as v
 from .._io import json_safe
 from ..errors import ParameterError
 
-__all__ = ["StepInfo", "StepMethods", "StepResponse", "StepSystem", "check_settling_band", "expm", "step_info_of"]
+__all__ = ["StepInfo", "StepMethods", "StepResponse", "StepSystem", "check_settling_band", "expm", "sampled_step_info",
+           "step_info_of"]
 
 #: sub-grid points per knot interval for the figures (then refined by Newton steps)
 SUBGRID = 16
@@ -426,3 +427,49 @@ def _crossing(sys: StepSystem, xs: np.ndarray, i0: int, i1: int, level: float, d
             return t_new
         t = t_new
     return t
+
+
+def sampled_step_info(time_s: np.ndarray, torque: np.ndarray, final_value: float, settling_band: float = 0.02) -> StepInfo:
+    """The figures of a step response known only at samples (a bench log), crossings interpolated linearly.
+
+    ``time_s`` from the step (s), ``torque`` per unit step, ``final_value`` the response's final value
+    (as an engineer reads it off a log). The same definitions as :class:`StepInfo`; between samples
+    nothing is known, so the peak is the largest sample.
+    """
+    band = check_settling_band(settling_band)
+    t, y = np.asarray(time_s, float), np.asarray(torque, float)
+    yss = float(final_value)
+    if not (math.isfinite(yss) and yss > 0 and np.all(np.isfinite(y))):
+        return StepInfo.unstable(band, yss)
+
+    def cross(i0: int, i1: int, level: float) -> float:
+        if y[i1] == y[i0]:
+            return float(t[i1])
+        return float(t[i0] + (level - y[i0]) * (t[i1] - t[i0]) / (y[i1] - y[i0]))
+
+    def first(level: float) -> float:
+        hit = np.flatnonzero(y >= level)
+        return math.nan if hit.size == 0 else (float(t[0]) if hit[0] == 0 else cross(int(hit[0]) - 1, int(hit[0]), level))
+
+    ipk = int(np.argmax(y))
+    outside = np.flatnonzero(np.abs(y - yss) > band * abs(yss))
+    if outside.size == 0:
+        t_settle = float(t[0])
+    elif outside[-1] + 1 < y.size:
+        i = int(outside[-1])
+        t_settle = cross(i, i + 1, yss + band * abs(yss) * (1.0 if y[i] > yss else -1.0))
+    else:
+        t_settle = math.nan
+    ms = 1e3
+    return StepInfo(
+        overshoot_pct=max(0.0, 100.0 * (float(y[ipk]) - yss) / yss),
+        undershoot_pct=max(0.0, -100.0 * float(min(y.min(), 0.0)) / yss),
+        rise_time_ms=ms * (first(0.9 * yss) - first(0.1 * yss)),
+        settling_time_ms=ms * t_settle,
+        peak_time_ms=ms * float(t[ipk]),
+        peak=float(y[ipk]),
+        steady_state_value=yss,
+        steady_state_error=1.0 - yss,
+        settling_band=band,
+        horizon_ms=ms * float(t[-1]),
+    )

@@ -42,11 +42,12 @@ from .identify import IdentificationResult, identify
 from .logs import BenchLog
 from .plant import BenchSettings, Drive, run
 from .program import ControllerProgram, build_program
+from .step import StepResult, TorqueStep, step_metrics
 
 __all__ = ["EXPERIMENTS", "BenchDiverged", "Impact", "ImpactResult", "ImpedanceId", "Simulation", "TorqueId", "adaptation_summary",
            "impact_metrics", "simulate"]
 
-EXPERIMENTS = ("torque-id", "impedance-id", "impact")
+EXPERIMENTS = ("torque-id", "impedance-id", "impact", "step")
 
 
 class BenchDiverged(SeaTuneError):
@@ -360,7 +361,7 @@ class Simulation:
     experiment: str
     controller: str
     log: BenchLog = field(repr=False)
-    result: IdentificationResult | ImpactResult
+    result: IdentificationResult | ImpactResult | StepResult
     program: ControllerProgram = field(repr=False)
     settings: BenchSettings
     simulated_s: float
@@ -411,13 +412,13 @@ def adaptation_summary(controller: Controller, problem: Problem, gains: Gains, p
 
 def simulate(experiment: str, controller: Controller | str, problem: Problem | str | None = None, *,
              gains: Gains | None = None, linear: bool = False, seed: int | None = None,
-             settings: BenchSettings | None = None, protocol: TorqueId | ImpedanceId | Impact | None = None,
-             progress: Callable[[float], None] | None = None) -> Simulation:
+             settings: BenchSettings | None = None, protocol: TorqueId | ImpedanceId | Impact | TorqueStep | None = None,
+             progress: Callable[[float], None] | None = None, settling_band: float = 0.02) -> Simulation:
     """Run one of the paper's experiments on the bench.
 
     Parameters
     ----------
-    experiment : {"torque-id", "impedance-id", "impact"}
+    experiment : {"torque-id", "impedance-id", "impact", "step"}
     controller : Controller or str
     problem : Problem, path or None
         Needs an ``[implementation]`` table (the default problem has one); its
@@ -430,10 +431,12 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
         Overrides ``bench.seed``.
     settings : BenchSettings, optional
         Overrides the problem's ``[bench]`` table.
-    protocol : TorqueId, ImpedanceId or Impact, optional
-        Default: the paper's.
+    protocol : TorqueId, ImpedanceId, Impact or TorqueStep, optional
+        Default: the paper's (a 10 N m step for ``step``).
     progress : callable, optional
         Called with the fraction done.
+    settling_band : float
+        ``step``: its figures' settling band, a fraction of the final value in (0, 1).
     """
     from ..design.rules import analytic_gains
 
@@ -445,10 +448,8 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
     ctrl = get_controller(controller) if isinstance(controller, str) else controller
     g = analytic_gains(ctrl, prob) if gains is None else gains
     s = settings if settings is not None else BenchSettings.from_problem(prob)
-    if seed is not None:
-        s = replace(s, seed=seed)
-    if linear:
-        s = s.linear()
+    s = replace(s, seed=seed) if seed is not None else s
+    s = s.linear() if linear else s
     fs = prob.implementation.sample_hz
     prog = build_program(ctrl, prob.plant, g, prob.implementation, adapt=s.adapt, adapt_b=s.adapt_b)
     meta = {"protocol": experiment, "controller": ctrl.name, "problem": prob.name, "seed": str(s.seed),
@@ -462,7 +463,8 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
     if (bad := log.first_non_finite(("tau_k_true", "q_dot_true", "theta_dot", "tau_m"))) is not None:
         raise BenchDiverged(f"the simulation diverged: {bad[0]} is not finite from time_s = {bad[1]:.6g} s (bench."
                             f"torque_limit = {s.torque_limit:g}); check the gains and the [bench] values")
-    result: IdentificationResult | ImpactResult = (
+    result: IdentificationResult | ImpactResult | StepResult = (
+        step_metrics(log, proto, fs, s.torque_limit, settling_band) if isinstance(proto, TorqueStep) else
         impact_metrics(log, proto.rest_velocity, s.torque_limit) if isinstance(proto, Impact) else
         identify(log, "torque" if experiment == "torque-id" else "impedance", torque_limit=s.torque_limit,
                  torque_sigma=prob.sensors.torque if s.noise else None))
@@ -470,15 +472,14 @@ def simulate(experiment: str, controller: Controller | str, problem: Problem | s
                       adaptation_summary(ctrl, prob, g, prog, log))
 
 
-def _run_protocol(experiment: str, protocol: TorqueId | ImpedanceId | Impact | None, prog: ControllerProgram,
-                  prob: Problem, ctrl: Controller, s: BenchSettings, progress: Callable[[float], None] | None
-                  ) -> tuple[TorqueId | ImpedanceId | Impact, np.ndarray, dict[str, np.ndarray]]:
+def _run_protocol(experiment: str, protocol: Any, prog: ControllerProgram, prob: Problem, ctrl: Controller,
+                  s: BenchSettings, progress: Callable[[float], None] | None) -> tuple[Any, np.ndarray, dict[str, np.ndarray]]:
     """Run one experiment's protocol (the paper's by default): the protocol, the excitation per sample, the signals."""
     fs = prog.sample_hz
-    if experiment == "torque-id":
-        proto = protocol if protocol is not None else TorqueId.paper(prob, ctrl.name, fs)
-        if not isinstance(proto, TorqueId):
-            raise ParameterError("torque-id takes a TorqueId protocol")
+    if experiment in ("torque-id", "step"):
+        proto = protocol if protocol is not None else (TorqueId.paper(prob, ctrl.name, fs) if experiment == "torque-id" else TorqueStep())
+        if not isinstance(proto, TorqueId if experiment == "torque-id" else TorqueStep):
+            raise ParameterError(f"{experiment} takes a {'TorqueId' if experiment == 'torque-id' else 'TorqueStep'} protocol")
         tau_d, exc = proto.signals(fs)
         return proto, exc, run(prog, prob, s, output="locked", tau_d=tau_d, progress=progress)
     if experiment == "impedance-id":

@@ -78,6 +78,18 @@ def format_steps(reports: Sequence[Any]) -> str:
     return "\n".join([line(head), line(["-" * w for w in widths])] + [line(r) for r in rows]) + "\n"
 
 
+def format_step(result: Any) -> str:
+    """A bench step's figures (:class:`~sea_tune.bench.step.StepResult`) as text."""
+    f, p = result.figures, result.protocol
+    out = [f"step of {p.amplitude_nm:g} N m for {p.duration_s:g} s, output locked; figures per N m, at the samples, "
+           f"final value the mean of the last tenth"]
+    out += [f"  {k:<20} {fmt(getattr(f, k))}" for k in ("overshoot_pct", "rise_time_ms", "settling_time_ms", "peak_time_ms",
+                                                        "steady_state_value", "steady_state_error", "undershoot_pct")]
+    if result.saturation is not None:
+        out.append(f"  saturated            {100 * result.saturation:.1f} % of the samples")
+    return "\n".join(out)
+
+
 def format_solve(res: Any) -> str:
     """Readable summary of a :class:`~sea_tune.tuning.result.TuneResult`, next to its reference."""
     out = [f"sea-tune solve {res.controller}: status {res.status}"]

@@ -8,14 +8,15 @@ import sys
 from typing import Any
 
 NAME = "simulate"
-HELP = "run the paper's torque-id, impedance-id or impact experiment on the nonlinear bench"
+HELP = "run the paper's torque-id, impedance-id or impact experiment, or a torque step, on the nonlinear bench"
 #: the figure formats ``--plot`` writes, by the file's extension
 PLOT_FORMATS = ("png", "svg", "pdf")
 
 
 def add_arguments(a: argparse.ArgumentParser) -> None:
     """The subcommand's options."""
-    a.add_argument("experiment", choices=("torque-id", "impedance-id", "impact"), help="the protocol (paper Section 4)")
+    a.add_argument("experiment", choices=("torque-id", "impedance-id", "impact", "step"),
+                   help="the protocol (paper Section 4), or step: a 10 N m step of tau_d, output locked, and its step figures")
     a.add_argument("--controller", metavar="NAME", required=True, help="controller, e.g. pd-dob, cpid, mrac")
     a.add_argument("--problem", metavar="FILE", help="TOML problem file (default: built-in Symbitron SEA); [bench] sets the rig")
     a.add_argument("--gains", metavar="FILE.json",
@@ -30,6 +31,8 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
                         "(read back by sea-tune identify)")
     a.add_argument("--log-every", metavar="N", type=int, default=1,
                    help="write every N-th sample only (default 1: all); the identification still uses all")
+    a.add_argument("--settling-band", metavar="FRACTION", default=None,
+                   help="step: the settling band, a fraction of the final value in (0, 1) (default 0.02: 2 %%)")
     a.add_argument("--plot", metavar="FILE", help="draw the result: FILE.png, .svg or .pdf (needs matplotlib)")
 
 
@@ -59,10 +62,16 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.experiments import BenchDiverged, simulate
     from ..errors import SeaTuneError
     from ..model.controllers import get_controller
+    from ._format import parse_fraction
     from ._problem import load, load_gains_file
     from ._progress import progress_bar
 
     # the paths themselves were checked by main before any work (cli.main.PATHS)
+    if args.settling_band is not None and args.experiment != "step":
+        raise SeaTuneError("--settling-band sets the step experiment's settling band: use it with simulate step")
+    band = parse_fraction("--settling-band", args.settling_band) if args.settling_band is not None else 0.02
+    if args.plot is not None and args.experiment == "step":
+        raise SeaTuneError("--plot draws identification and impact runs; for a step write the signals with --log")
     fmt = plot_format(args.plot) if args.plot is not None else None
     if args.log_every < 1:
         raise SeaTuneError(f"--log-every must be a whole number >= 1, got {args.log_every}")
@@ -71,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     gains = load_gains_file(args.gains, ctrl, prob) if args.gains else None
     progress = None if args.json else progress_bar(f"{args.experiment} {args.controller}")
     try:
-        sim = simulate(args.experiment, ctrl, prob, gains=gains, linear=args.linear, seed=args.seed, progress=progress)
+        sim = simulate(args.experiment, ctrl, prob, gains=gains, linear=args.linear, seed=args.seed, progress=progress,
+                       settling_band=band)
     except BenchDiverged as exc:
         if args.json:
             print(json.dumps({"status": "diverged", "message": str(exc)}))
@@ -90,9 +100,9 @@ def run(args: argparse.Namespace) -> int:
         return code
     print(f"{sim.controller} {sim.experiment}: {sim.simulated_s:.1f} s simulated in {sim.wall_s:.2f} s "
           f"({sim.simulated_s / max(sim.wall_s, 1e-9):.0f}x real time)")
-    from ._format import format_adaptation, format_bench
+    from ._format import format_adaptation, format_bench, format_step
 
-    print(format_bench(sim.result))
+    print(format_step(sim.result) if sim.experiment == "step" else format_bench(sim.result))
     if sim.adaptation is not None:
         print(format_adaptation(sim.adaptation))
     return code
