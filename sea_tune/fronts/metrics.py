@@ -14,6 +14,9 @@ name                       unit       better  what
 ``tracking_error``         1          lower   max |1 - H| from 0 to the spec's tracking band
 ``delay_margin_ms``        ms         higher  extra delay before instability (the
                                               implementation model's tuner can bound it)
+``overshoot_pct``          %          lower   the torque step's overshoot (every point's; not
+                                              yet an axis: the tuner has no bound for it)
+``settling_time_ms``       ms         lower   the torque step's 2 % settling time (likewise)
 =========================  =========  ======  ===================================================
 
 Each value is read from a :class:`~sea_tune.tuning.result.TuneResult` (its
@@ -94,8 +97,10 @@ _BASE = {
     "delay_margin_ms": ("ms", "higher", "delay margin (ms)"),
 }
 
-#: every metric name (``noise_asd_peak`` takes ``:SENSOR``)
+#: every axis metric's name (``noise_asd_peak`` takes ``:SENSOR``)
 METRIC_NAMES: tuple[str, ...] = (*_BASE, *(f"noise_asd_peak:{s}" for s in SENSORS))
+#: metrics every point reports that a front cannot sweep yet (no tuner bound): the step's figures
+POINT_METRICS = ("overshoot_pct", "settling_time_ms")
 
 
 def get_metric(name: str, field: str = "metric") -> Metric:
@@ -112,6 +117,9 @@ def get_metric(name: str, field: str = "metric") -> Metric:
     if name in _BASE:
         unit, better, label = _BASE[name]
         return Metric(name, unit, better, label)
+    if name in POINT_METRICS:
+        raise ParameterError(f"{field}: {name} is reported for every point of a front but cannot be an axis yet: the "
+                             f"tuner has no {name} bound to sweep; the axes are {', '.join(METRIC_NAMES)}")
     kind, _, sensor = name.partition(":")
     if kind == "noise_asd_peak" and sensor in SENSORS:
         return Metric(name, "N m", "lower", f"{sensor} noise ASD peak (N m)", sensor)
@@ -125,7 +133,7 @@ def tracking_error(loop: Any, band_hz: float, n: int = 400) -> float:
 
 
 def report_metrics(rep: Any, objective_parts: Mapping[str, float] | None) -> dict[str, float]:
-    """Every metric but ``tracking_error`` from a :class:`~sea_tune.analysis.summary.LoopSummary`.
+    """Every metric but ``tracking_error`` from a :class:`~sea_tune.analysis.summary.LoopSummary`, the step's included.
 
     ``impedance_db`` is the tuner's objective part when there is one (the same
     figure as the report's on the default impedance band).
@@ -138,6 +146,10 @@ def report_metrics(rep: Any, objective_parts: Mapping[str, float] | None) -> dic
         "peak_db": float(rep.resonance_peak_db),
         "delay_margin_ms": float(rep.margins.get("delay_ms", math.nan)),
     }
+    step = getattr(rep, "step", None) or {}
+    for k in POINT_METRICS:  # the step's figures (None in JSON for an unstable loop; absent from older results)
+        x = step.get(k)
+        out[k] = math.nan if x is None else float(x)
     for s, pk in rep.noise_asd_peak.items():
         out[f"noise_asd_peak:{s}"] = float(pk["asd"])
     return out
