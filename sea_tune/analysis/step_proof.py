@@ -295,8 +295,8 @@ def _sub_values(ex: _Exact, sm: Any, xs: np.ndarray, cells: int, E: float, ks: n
     x = xs[ks]
     y = x @ cm.T + np.array(d_mid)
     n = xs.shape[1]
-    gamma = (n + 2) * U / (1 - (n + 2) * U)
-    err = (np.abs(x) @ (cr + gamma * np.abs(cm)).T + np.array(d_rad) + 2 * U * np.abs(y)) * (1 + 1e-6)
+    gamma = 2 * (n + 2) * U / (1 - 2 * (n + 2) * U)  # twice gamma_(n+1): the dot product and the added d_j
+    err = (np.abs(x) @ (cr + gamma * np.abs(cm)).T + np.array(d_rad) + gamma * np.abs(y)) * (1 + 1e-6)
     err = err + np.array(ct)[None, :] * E * (1 + 1e-6)
     return y - err, y + err
 
