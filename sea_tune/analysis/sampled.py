@@ -223,13 +223,13 @@ class SampledLoop(StepMethods):
     @cached_property
     def step_system(self) -> StepSystem:
         """The spring torque's step response: the recursion at the samples, the held plant between (:mod:`.step_systems`)."""
-        law = self.controller.discrete_law(self.plant, self.gains, self.impl, delta=True)
+        law = self.controller.discrete_law(self.law_plant, self.gains, self.impl, delta=True)
         return sampled_system(law, self.plant, self.dc_values["H"])
 
     @cached_property
     def step_parts(self) -> StepParts:
         """:attr:`step_system` in exact rationals, for :func:`~sea_tune.analysis.step_proof.prove_step`."""
-        return sampled_parts(self.controller.discrete_law(self.plant, self.gains, self.impl, exact=True, delta=True), self.plant)
+        return sampled_parts(self.controller.discrete_law(self.law_plant, self.gains, self.impl, exact=True, delta=True), self.plant)
 
     @cached_property
     def dc_values(self) -> dict[str, float]:
