@@ -212,6 +212,8 @@ class Loop(Protocol):
 
     def margins(self) -> Margins: ...
 
+    def loop_gain(self, w: np.ndarray) -> np.ndarray: ...
+
     def bandwidth_hz(self) -> float: ...
 
     def checked_bandwidth_hz(self) -> tuple[float, str]: ...
@@ -330,10 +332,13 @@ class ClosedLoop:
 
         ``L(s) = (k N_tau + s N_qdot) / (L_law P)``, on a dense grid from 1 mHz to 100 kHz.
         """
-        lp = list(self.polys.open_den)
-        loop = Rational.of([c - (lp[i] if i < len(lp) else 0.0) for i, c in enumerate(self.polys.char)], lp)
         w = TWO_PI * np.logspace(-3, 5, 8000)
-        return margins_from_loop(w, loop(w), self.stable)
+        return margins_from_loop(w, self.loop_gain(w), self.stable)
+
+    def loop_gain(self, w: np.ndarray) -> np.ndarray:
+        """The loop gain broken at the motor torque, ``(char - L P) / (L P)``, at ``w`` rad/s (complex)."""
+        lp = list(self.polys.open_den)
+        return Rational.of([c - (lp[i] if i < len(lp) else 0.0) for i, c in enumerate(self.polys.char)], lp)(w)
 
     def bandwidth_hz(self) -> float:
         """-3 dB bandwidth of H, Hz, from the roots of its crossing polynomial; nan if the loop is unstable."""

@@ -21,20 +21,26 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--response", metavar="N", nargs="?", type=int, const=100, default=None,
                    help="with --json, add each controller's H and Z at N log-spaced frequencies (default 100)")
     a.add_argument("--json", action="store_true", help="print a JSON document instead of a table")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def run(args: argparse.Namespace) -> int:
     """Analyse and print; exit code 0."""
     from ..design.analyze import analyze
     from ..errors import SeaTuneError
+    from . import _report
     from ._format import format_model, format_reports
     from ._problem import check_sizes, load
 
     check_sizes(args)
+    _report.preflight(args)
     if args.response is not None and not args.json:
         raise SeaTuneError("--response adds H and Z to the JSON report, which the table does not show: add --json")
     prob, _ = load(args.problem)  # the [tune] table too: every command judges the file alike
     res = analyze(prob, args.controller, ideal=args.ideal, response=args.response)
+    _report.write(args, res, prob)
     if args.json:
         print(json.dumps(res.to_dict(), indent=2))
         return 0

@@ -27,6 +27,9 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--json", action="store_true", help="print the fronts as JSON (no progress bar)")
     a.add_argument("--out", metavar="FILE", help="also write the JSON to FILE, atomically")
     a.add_argument("--plot", metavar="FILE", help="draw the fronts (PNG or SVG by extension; needs matplotlib)")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from ..fronts.plan import preflight
     from ..fronts.run import run_plan
     from ..fronts.spec import FrontSpec
+    from . import _report
     from ._format import format_front
     from ._problem import check_sizes, load
     from ._progress import progress_bar
@@ -44,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     # the paths themselves were checked by main before any work (cli.main.PATHS)
     check_sizes(args)
+    _report.preflight(args)
     if args.plot and not args.plot.lower().endswith((".png", ".svg")):
         raise SeaTuneError(f"--plot: {args.plot} must end in .png or .svg")
     prob, spec = load(args.problem, ideal=args.ideal)
@@ -64,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
             write_atomic(args.plot, figure, "--plot")
         except OutputError as exc:
             raise OutputError(f"{exc} (--out {args.out} was written)" if args.out else str(exc)) from None
+    _report.write(args, fr, prob)
     print(text if args.json else format_front(fr))
     empty = [f"{c.controller}: {c.why_empty}" for c in fr.curves if c.why_empty]
     if empty:  # "0/0 certified" is no success: say why on stderr too

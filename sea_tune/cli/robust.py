@@ -24,6 +24,9 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--scheduler", metavar="ADDRESS", help="analyse the plants on the Dask cluster at ADDRESS")
     a.add_argument("--json", action="store_true", help="print the report as JSON")
     a.add_argument("--out", metavar="FILE", help="also write the JSON report to FILE, atomically")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from ..fronts.executors import make_executor
     from ..fronts.robust import robustness
     from ..model.controllers import get_controller
+    from . import _report
     from ._format import format_robustness
     from ._problem import check_sizes, load, load_gains_file
     from ._progress import progress_bar
@@ -42,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     check_sizes(args)  # the paths themselves were checked by main before any work (cli.main.PATHS)
     if not (math.isfinite(args.error_pct) and 0 < args.error_pct < 100):
         raise SeaTuneError(f"--error-pct must be a percentage between 0 and 100, got {args.error_pct!r}")
+    _report.preflight(args)
     prob, _ = load(args.problem, ideal=args.ideal)
     ctrl = get_controller(args.controller)
     gains = load_gains_file(args.gains, ctrl, prob) if args.gains else None
@@ -54,5 +59,6 @@ def run(args: argparse.Namespace) -> int:
     text = rep.to_json()
     if args.out:
         rep.write(args.out, field="--out")
+    _report.write(args, rep, prob)
     print(text if args.json else format_robustness(rep))
     return 0 if rep.stable_fraction == 1.0 and rep.passive_fraction == 1.0 else 1

@@ -31,6 +31,9 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--log-every", metavar="N", type=int, default=1,
                    help="write every N-th sample only (default 1: all); the identification still uses all")
     a.add_argument("--plot", metavar="FILE", help="draw the result: FILE.png, .svg or .pdf (needs matplotlib)")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def plot_format(path: str) -> str:
@@ -59,11 +62,13 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.experiments import BenchDiverged, simulate
     from ..errors import SeaTuneError
     from ..model.controllers import get_controller
+    from . import _report
     from ._problem import load, load_gains_file
     from ._progress import progress_bar
 
     # the paths themselves were checked by main before any work (cli.main.PATHS)
     fmt = plot_format(args.plot) if args.plot is not None else None
+    _report.preflight(args)
     if args.log_every < 1:
         raise SeaTuneError(f"--log-every must be a whole number >= 1, got {args.log_every}")
     prob, _ = load(args.problem)
@@ -82,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         sim.log.decimated(args.log_every).write(args.log)
     if figure is not None:
         write_atomic(args.plot, figure, "--plot")
+    _report.write(args, sim, prob, gains)
     code = report_saturation("sea-tune simulate", sim.result, "bench.torque_limit")
     if args.json:
         from .._io import json_safe

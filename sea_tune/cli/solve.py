@@ -30,6 +30,9 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
         "--out-always", action="store_true",
         help="with --out: write the result whatever its status (infeasible, not_certified, ...)",
     )
+    from . import _report
+
+    _report.add_arguments(so)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,12 +42,14 @@ def run(args: argparse.Namespace) -> int:
     from .._validate import within
     from ..errors import SeaTuneError
     from ..tuning.solve import solve
+    from . import _report
     from ._format import format_solve
     from ._problem import load
     from ._signals import run_interruptibly
 
     if args.out_always and not args.out:
         raise SeaTuneError("--out-always needs --out FILE")
+    _report.preflight(args)
     # --out itself was checked by main before any work (cli.main.PATHS)
     prob, spec = load(args.problem, ideal=args.ideal)
     if args.method is not None:
@@ -65,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"sea-tune solve: {args.out} not written: status {res.status}, and --out writes only a "
                   "certified (optimal) result; --out-always writes any", file=sys.stderr)
-    if args.json:  # after the write: on a write error the one JSON object is the error's
+    _report.write(args, res, prob)  # any status: a failed tuning's report shows its best point and why
+    if args.json:  # after the writes: on a write error the one JSON object is the error's
         print(res.to_json())
     return 0 if res.success else 1
