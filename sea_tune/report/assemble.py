@@ -84,7 +84,7 @@ for _b in (
     FigureBuilder("identification", "Identified points against the model", ("simulation",), studies.identification_figure,
                   "The points identified on the bench against the model's response (line); crosses are saturated."),
     FigureBuilder("traces", "Time traces", ("simulation",), studies.traces_figure,
-                  "The torques of the run, desired and measured."),
+                  "The torques of the run, desired and measured (a long run as its min/max envelope: every extreme kept)."),
     FigureBuilder("impact", "Impact trajectory", ("simulation",), studies.impact_figure,
                   "Output velocity and torques of the impact run."),
 ):
@@ -188,7 +188,7 @@ def figure(name: str, result: Any, problem: Problem | None = None) -> Any:
     data = report_data(result, problem)
     b = FIGURES[name]
     if data.kind not in b.kinds:
-        raise ParameterError(f"the figure {name!r} draws {', '.join(b.kinds)} results, not a {data.kind} result")
+        raise ParameterError(f"the figure {name!r} draws {' and '.join(b.kinds)} results, not this {data.kind} result")
     fig = b.draw(data)
     if fig is None:
         raise ParameterError(f"the figure {name!r} has nothing to draw for this {data.kind} result")

@@ -20,9 +20,9 @@ from .data import ReportData, Subject, finite
 HALF_POWER = 1.0 / math.sqrt(2.0)
 
 
-def _figure(plt: Any, rows: int, cols: int = 1, width: float = 9.6, height: float = 2.9) -> tuple[Any, np.ndarray]:
+def _figure(new_figure: Any, rows: int, cols: int = 1, width: float = 9.6, height: float = 2.9) -> tuple[Any, np.ndarray]:
     """A figure of ``rows`` panels, the legends' room on the right (a fixed layout: no layout engine's extra draws)."""
-    fig, axes = plt.subplots(rows, cols, figsize=(width, height * rows), squeeze=False)
+    fig, axes = new_figure(rows, cols, width, height)
     fig.subplots_adjust(left=0.85 / width, right=1 - 2.5 / width, top=1 - 0.32 / (height * rows), bottom=0.5 / (height * rows), hspace=0.42)
     return fig, axes
 
@@ -51,20 +51,20 @@ def _legend(ax: Any) -> None:
 
 def bode_figure(data: ReportData) -> Any:
     """The torque transfer |H| and its phase, with the target bandwidth and -3 dB marked."""
-    with style.house_style() as plt:
-        fig, ax = _figure(plt, 2)
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, 2)
         mag, ph = ax[0, 0], ax[1, 0]
         if data.plant is not None:
             kw = style.line_style("", "plant")
-            mag.plot(data.plant.frequency_hz, np.abs(data.plant.H), label="plant, no control", **kw)
-            ph.plot(data.plant.frequency_hz, _phase_deg(data.plant.H), **kw)
+            mag.plot(data.plant.frequency_hz, np.abs(data.plant.H), label="plant, no control", gid="H:plant", **kw)
+            ph.plot(data.plant.frequency_hz, _phase_deg(data.plant.H), gid=style.line_id("H-phase", "plant"), **kw)
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
-            mag.plot(s.frequency_hz, np.abs(s.response.H), label=s.label, **kw)
-            ph.plot(s.frequency_hz, _phase_deg(s.response.H), **kw)
+            mag.plot(s.frequency_hz, np.abs(s.response.H), label=s.label, gid=style.line_id("H", s.label), **kw)
+            ph.plot(s.frequency_hz, _phase_deg(s.response.H), gid=style.line_id("H-phase", s.label), **kw)
             bw, h0 = s.summary.bandwidth_hz, s.summary.dc_gain
             if finite(bw) and finite(h0):  # the summary's bandwidth, on its curve's -3 dB level
-                mag.plot([bw], [abs(h0) * HALF_POWER], "o", ms=4, color=kw["color"], mfc="white", gid="bandwidth-mark")
+                mag.plot([bw], [abs(h0) * HALF_POWER], "o", ms=4, color=kw["color"], mfc="white", gid=style.line_id("bandwidth-mark", s.label))
         mag.axhline(HALF_POWER, color=style.MARK_COLOUR, lw=0.8, ls="-.", label="-3 dB (|H(0)| = 1)")
         if data.target_bandwidth_hz:
             for a in (mag, ph):
@@ -86,18 +86,18 @@ def _band_top(subjects: list[Subject]) -> float:
 
 def impedance_figure(data: ReportData) -> Any:
     """|Z| and its phase, the non-passive phases beyond +-90 degrees shaded and the certified band marked."""
-    with style.house_style() as plt:
-        fig, ax = _figure(plt, 2)
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, 2)
         mag, ph = ax[0, 0], ax[1, 0]
         if data.plant is not None:
             kw = style.line_style("", "plant")
-            mag.plot(data.plant.frequency_hz, np.abs(data.plant.Z), label="plant, no control", **kw)
-            ph.plot(data.plant.frequency_hz, np.degrees(np.angle(data.plant.Z)), **kw)
+            mag.plot(data.plant.frequency_hz, np.abs(data.plant.Z), label="plant, no control", gid="Z:plant", **kw)
+            ph.plot(data.plant.frequency_hz, np.degrees(np.angle(data.plant.Z)), gid=style.line_id("Z-phase", "plant"), **kw)
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
-            mag.plot(s.frequency_hz, np.abs(s.response.Z), label=s.label, **kw)
+            mag.plot(s.frequency_hz, np.abs(s.response.Z), label=s.label, gid=style.line_id("Z", s.label), **kw)
             # wrapped to (-180, 180]: the passivity bound is on the phase itself, not on a multiple of 360
-            ph.plot(s.frequency_hz, np.degrees(np.angle(s.response.Z)), **kw)
+            ph.plot(s.frequency_hz, np.degrees(np.angle(s.response.Z)), gid=style.line_id("Z-phase", s.label), **kw)
         ph.axhspan(90, 180, color=style.NONPASSIVE_SHADE, alpha=0.6, lw=0, label="non-passive: |phase| > 90 deg")
         ph.axhspan(-180, -90, color=style.NONPASSIVE_SHADE, alpha=0.6, lw=0)
         ph.set_ylim(-180, 180)
@@ -121,8 +121,8 @@ def impedance_figure(data: ReportData) -> Any:
 
 def re_z_figure(data: ReportData) -> Any:
     """Re Z on a linear frequency axis over the certified band, with each proved minimum and ``first_nonpassive_hz``."""
-    with style.house_style() as plt:
-        fig, ax = _figure(plt, 1, height=3.6)
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, 1, height=3.6)
         a = ax[0, 0]
         top = _band_top(data.subjects)
         grid_top = max((float(s.frequency_hz[-1]) for s in data.subjects), default=1.0)
@@ -131,15 +131,14 @@ def re_z_figure(data: ReportData) -> Any:
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
             keep = s.frequency_hz <= right
-            a.plot(s.frequency_hz[keep], s.response.Z.real[keep], label=s.label, **kw)
+            f1 = s.summary.first_nonpassive_hz
+            label = s.label + (f"; Re Z < 0 from {f1:.4g} Hz" if finite(f1) else "")
+            a.plot(s.frequency_hz[keep], s.response.Z.real[keep], label=label, gid=style.line_id("ReZ", s.label), **kw)
             m, at = s.summary.min_re_z, s.summary.min_re_z_hz
             if finite(m) and finite(at) and at <= right:
-                a.plot([at], [m], "v", ms=7, color=kw["color"], mec="k", mew=0.5, gid="min-re-z-mark")
-            f1 = s.summary.first_nonpassive_hz
+                a.plot([at], [m], "v", ms=7, color=kw["color"], mec="k", mew=0.5, gid=style.line_id("min-re-z-mark", s.label))
             if finite(f1):
-                a.axvline(f1, color=kw["color"], lw=1.0, ls=":")
-                a.annotate(f"first Re Z < 0: {f1:.4g} Hz", (f1, 0), xytext=(3, 6), textcoords="offset points",
-                           fontsize=7.5, color=kw["color"], rotation=90)
+                a.plot([f1], [0.0], "X", ms=7, color=kw["color"], mec="k", mew=0.5, gid=style.line_id("first-nonpassive-mark", s.label))
         a.axhline(0.0, color=style.MARK_COLOUR, lw=0.8)
         a.axhspan(a.get_ylim()[0], 0.0, color=style.NONPASSIVE_SHADE, alpha=0.5, lw=0, label="Re Z < 0: not passive")
         if math.isfinite(top):
@@ -148,7 +147,7 @@ def re_z_figure(data: ReportData) -> Any:
         a.set_xlim(0.0, right)
         a.set_xlabel(style.FREQUENCY + ", linear")
         a.set_ylabel("Re Z (N m s/rad)")
-        a.set_title("Re Z over the certified band (triangles: each proved minimum, where it falls)")
+        a.set_title("Re Z over the certified band (triangles: proved minima; crosses: first Re Z < 0)")
         _legend(a)
         return fig
 
@@ -161,17 +160,18 @@ def _sensors(subjects: list[Subject]) -> list[str]:
 def noise_figure(data: ReportData) -> Any:
     """Each sensor's noise torque spectrum ``|T_s| sigma_s``, one panel per sensor, with each summary's peak."""
     sensors = _sensors(data.subjects) or ["torque"]
-    with style.house_style() as plt:
-        fig, ax = _figure(plt, len(sensors), height=2.7)
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, len(sensors), height=2.7)
         for a, sensor in zip(ax[:, 0], sensors):
             for s in data.subjects:
                 if sensor not in s.response.T:
                     continue
                 kw = style.line_style(s.controller, s.role)
-                a.plot(s.frequency_hz, np.abs(s.response.T[sensor]) * s.sigmas[sensor], label=s.label, **kw)
+                asd = np.abs(s.response.T[sensor]) * s.sigmas[sensor]
+                a.plot(s.frequency_hz, asd, label=s.label, gid=style.line_id(f"T_{sensor}", s.label), **kw)
                 pk = s.summary.noise_asd_peak.get(sensor, {})
                 if finite(pk.get("asd")) and finite(pk.get("hz")) and pk["hz"] > 0:
-                    a.plot([pk["hz"]], [pk["asd"]], "^", ms=5, color=kw["color"], mec="k", mew=0.4, gid="asd-peak-mark")
+                    a.plot([pk["hz"]], [pk["asd"]], "^", ms=5, color=kw["color"], mec="k", mew=0.4, gid=style.line_id(f"asd-peak-mark-{sensor}", s.label))
             _freq_axes(a, "|T| sigma (N m)")
             a.set_title(f"Noise torque from the {sensor.replace('_', ' ')} sensor "
                         f"(sigma in {SENSORS[sensor]}; triangles: the summary's peak)")
@@ -181,23 +181,22 @@ def noise_figure(data: ReportData) -> Any:
 
 def nyquist_figure(data: ReportData) -> Any:
     """The loop gain broken at the motor torque, with the unit circle, -1, and each design's gain and delay margins."""
-    with style.house_style() as plt:
-        fig, ax = _figure(plt, 1, width=8.6, height=6.0)
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, 1, width=8.6, height=6.0)
         a = ax[0, 0]
         th = np.linspace(0.0, 2 * math.pi, 361)
         a.plot(np.cos(th), np.sin(th), color=style.MARK_COLOUR, lw=0.7, ls=":", label="|L| = 1")
         a.plot([-1.0], [0.0], "+", color="k", ms=12, mew=1.5)
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
-            a.plot(s.loop_gain.real, s.loop_gain.imag, label=_margin_label(s), **kw)
+            a.plot(s.loop_gain.real, s.loop_gain.imag, label=_margin_label(s), gid=style.line_id("L", s.label), **kw)
             _margin_marks(a, s, kw["color"])
         a.set_xlim(-2.5, 1.5)
         a.set_ylim(-2.0, 2.0)
         a.set_aspect("equal", adjustable="box")
         a.set_xlabel("Re L (dimensionless)")
         a.set_ylabel("Im L (dimensionless)")
-        a.set_title("Nyquist plot of the loop broken at the motor torque\n"
-                    "(squares: -1/gain margin; arcs: phase margin, the delay margin's angle)")
+        a.set_title("Loop gain L at the motor torque (squares: -1/GM; arcs: phase margin)")
         _legend(a)
         return fig
 
@@ -214,8 +213,8 @@ def _margin_marks(a: Any, s: Subject, colour: str) -> None:
     m = s.summary.margins
     gm = m.get("gain_db")
     if finite(gm):
-        a.plot([-(10.0 ** (-gm / 20.0))], [0.0], "s", ms=5, color=colour, mec="k", mew=0.4, gid="gain-margin-mark")
+        a.plot([-(10.0 ** (-gm / 20.0))], [0.0], "s", ms=5, color=colour, mec="k", mew=0.4, gid=style.line_id("gain-margin-mark", s.label))
     pm, fc = m.get("phase_deg"), m.get("crossover_hz")
     if finite(pm) and finite(fc):
         ang = np.radians(np.linspace(180.0 - pm, 180.0, 40))  # the crossover sits pm degrees from -1 on |L| = 1
-        a.plot(np.cos(ang), np.sin(ang) * -1.0, color=colour, lw=2.6, alpha=0.6, solid_capstyle="butt", gid="delay-margin-arc")
+        a.plot(np.cos(ang), np.sin(ang) * -1.0, color=colour, lw=2.6, alpha=0.6, solid_capstyle="butt", gid=style.line_id("delay-margin-arc", s.label))

@@ -12,8 +12,9 @@ from .data import ReportData, finite, on_model, varied_problem
 from .tables import point_id
 
 
-def _axes(plt: Any, rows: int, width: float = 7.5, height: float = 3.0) -> tuple[Any, np.ndarray]:
-    fig, ax = plt.subplots(rows, 1, figsize=(width, height * rows), squeeze=False, layout="constrained")
+def _axes(new_figure: Any, rows: int, width: float = 7.5, height: float = 3.0) -> tuple[Any, np.ndarray]:
+    fig, ax = new_figure(rows, 1, width, height)
+    fig.set_layout_engine("constrained")  # small figures: the engine's extra draw costs little here
     return fig, ax[:, 0]
 
 
@@ -22,8 +23,8 @@ def fronts_figure(data: ReportData) -> Any:
     from ..fronts.metrics import get_metric
 
     fr = data.result
-    with style.house_style() as plt:
-        fig, (ax,) = _axes(plt, 1, height=4.8)
+    with style.house_style() as new_figure:
+        fig, (ax,) = _axes(new_figure, 1, height=4.8)
         for curve in fr.curves:
             c = style.colour(curve.controller)
             best = curve.nondominated()
@@ -54,8 +55,8 @@ def _with_unit(label: str) -> str:
 def spread_figure(data: ReportData) -> Any:
     """Bandwidth and resonance peak of every plant of a robustness study, the nominal one marked and the spread shaded."""
     rep = data.result
-    with style.house_style() as plt:
-        fig, axes = _axes(plt, 2, height=2.2)
+    with style.house_style() as new_figure:
+        fig, axes = _axes(new_figure, 2, height=2.2)
         c = style.colour(rep.controller)
         for ax, key, spread, label in ((axes[0], "bandwidth_hz", rep.bandwidth_hz, "bandwidth (Hz)"),
                                        (axes[1], "peak_db", rep.peak_db, "resonance peak (dB)")):
@@ -86,8 +87,8 @@ def worst_impedance_figure(data: ReportData) -> Any:
         return None
     ctrl = get_controller(rep.controller)
     gains = ctrl.gains_from_dict(rep.gains)
-    with style.house_style() as plt:
-        fig, (mag, re) = _axes(plt, 2, height=2.8)
+    with style.house_style() as new_figure:
+        fig, (mag, re) = _axes(new_figure, 2, height=2.8)
         colour = style.colour(rep.controller)
         for role, errors, label in (("reference", {}, "nominal plant"), ("tuned", worst, "worst plant: " + _errors(worst))):
             loop = closed_loop(ctrl, on_model(varied_problem(data.problem, errors), rep.model), gains)
@@ -103,7 +104,7 @@ def worst_impedance_figure(data: ReportData) -> Any:
             a.set_xscale("log")
             a.set_xlabel(style.FREQUENCY)
             a.set_ylabel(lab)
-            a.legend(fontsize=7.5)
+            a.legend(fontsize=7.5, loc="upper left")
         mag.set_yscale("log")
         mag.set_title(f"{rep.controller}: the apparent impedance on the nominal and the worst plant")
         return fig
@@ -127,8 +128,8 @@ def identification_figure(data: ReportData) -> Any:
     grid = np.logspace(math.log10(f.min()), math.log10(min(f.max(), 0.999 * loop.valid_below_hz)), 300)
     model = loop.response(grid)["H" if res.kind == "torque" else "Z"]
     c = style.colour(sim.controller)
-    with style.house_style() as plt:
-        fig, (mag, ph) = _axes(plt, 2, height=2.8)
+    with style.house_style() as new_figure:
+        fig, (mag, ph) = _axes(new_figure, 2, height=2.8)
         mag.plot(grid, np.abs(model), color=c, lw=1.4, label=f"model ({data.problem.name})")
         ph.plot(grid, np.degrees(np.angle(model)), color=c, lw=1.4)
         for mask, marker, label in ((~sat, "o", "identified"), (sat, "x", "saturated (> 1 % of the window)")):
@@ -143,26 +144,48 @@ def identification_figure(data: ReportData) -> Any:
             a.set_xlabel(style.FREQUENCY)
             a.set_ylabel(lab)
         mag.set_yscale("log")
-        mag.legend(fontsize=7.5)
+        mag.legend(fontsize=7.5, loc="lower left")
         mag.set_title(f"{sim.controller}: {sim.experiment}, identified on the bench")
         return fig
 
 
+#: samples of a time trace drawn as they are; a longer run is drawn as its min/max envelope in this many buckets
+TRACE_POINTS = 4000
+
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = TRACE_POINTS // 2) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` as drawn: every sample of a short run; for a long one each bucket's minimum and maximum, in time order.
+
+    A 35-minute identification at 1 kHz is two million samples: drawn as
+    they are, the SVG is 150 MB and shows the same band of ink. The envelope
+    keeps every extreme, so no peak is hidden.
+    """
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if t.size <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, t.size, buckets + 1).astype(int)
+    ilo = np.array([a + int(np.argmin(y[a:b])) for a, b in zip(edges[:-1], edges[1:])])
+    ihi = np.array([a + int(np.argmax(y[a:b])) for a, b in zip(edges[:-1], edges[1:])])
+    first = ilo <= ihi
+    idx = np.column_stack([np.where(first, ilo, ihi), np.where(first, ihi, ilo)]).ravel()
+    return t[idx], y[idx]
+
+
 def traces_figure(data: ReportData) -> Any:
-    """The run's desired and measured torque against time."""
+    """The run's desired and measured torque against time (an identification run; the impact has its own figure)."""
     log = data.result.log
-    cols = [k for k in ("tau_d", "tau_k", "contact_torque") if k in log.columns]
-    if "time_s" not in log.columns or not cols:
+    cols = [k for k in ("tau_d", "tau_k") if k in log.columns]
+    if data.result.experiment == "impact" or "time_s" not in log.columns or not cols:
         return None
-    names = {"tau_d": "desired torque", "tau_k": "measured spring torque", "contact_torque": "end-stop contact torque"}
-    with style.house_style() as plt:
-        fig, (ax,) = _axes(plt, 1, height=3.2)
+    names = {"tau_d": "desired torque", "tau_k": "measured spring torque"}
+    with style.house_style() as new_figure:
+        fig, (ax,) = _axes(new_figure, 1, height=3.2)
         for k in cols:
-            ax.plot(log["time_s"], log[k], lw=0.8, label=names[k])
+            ax.plot(*envelope(log["time_s"], log[k]), lw=0.6, label=names[k])
         ax.set_xlabel(style.TIME)
         ax.set_ylabel("torque (N m)")
         ax.set_title(f"{data.result.controller}: {data.result.experiment}, torques")
-        ax.legend(fontsize=7.5)
+        ax.legend(fontsize=7.5, loc="upper right")
         return fig
 
 
@@ -172,14 +195,14 @@ def impact_figure(data: ReportData) -> Any:
     if sim.experiment != "impact":
         return None
     log = sim.log
-    with style.house_style() as plt:
-        fig, (v, tq) = _axes(plt, 2, height=2.6)
-        v.plot(log["time_s"], log["theta_dot"], color=style.colour(sim.controller), lw=1.0)
+    with style.house_style() as new_figure:
+        fig, (v, tq) = _axes(new_figure, 2, height=2.6)
+        v.plot(*envelope(log["time_s"], log["theta_dot"]), color=style.colour(sim.controller), lw=1.0)
         v.set_ylabel("output velocity (rad/s)")
-        tq.plot(log["time_s"], log["tau_k"], lw=0.9, label="measured spring torque")
-        tq.plot(log["time_s"], log["contact_torque"], lw=0.9, label="contact torque")
+        tq.plot(*envelope(log["time_s"], log["tau_k"]), lw=0.9, label="measured spring torque")
+        tq.plot(*envelope(log["time_s"], log["contact_torque"]), lw=0.9, label="contact torque")
         tq.set_ylabel("torque (N m)")
-        tq.legend(fontsize=7.5)
+        tq.legend(fontsize=7.5, loc="upper right")
         for a in (v, tq):
             a.set_xlabel(style.TIME)
         v.set_title(f"{sim.controller}: impact (rebound ratio {sim.result.rebound_ratio:.3g})")

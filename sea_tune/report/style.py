@@ -77,28 +77,35 @@ RC: dict[str, Any] = {
 }
 
 
-def pyplot() -> Any:
-    """matplotlib's pyplot on the non-interactive Agg backend, or a user error saying what to install."""
+def _matplotlib() -> Any:
+    """matplotlib, or a user error saying what to install."""
     from ..errors import ParameterError
 
     try:
         import matplotlib
     except ImportError:
         raise ParameterError("reports and figures need matplotlib: pip install 'sea_tune[plot]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return matplotlib
 
 
 @contextmanager
 def house_style() -> Iterator[Any]:
-    """Within the block, matplotlib draws in the house style; yields pyplot."""
-    plt = pyplot()
-    import matplotlib
+    """Within the block, matplotlib draws and saves in the house style (:data:`RC`); yields :func:`new_figure`."""
+    with _matplotlib().rc_context(RC):
+        yield new_figure
 
-    with matplotlib.rc_context(RC):
-        yield plt
+
+def new_figure(rows: int, cols: int = 1, width: float = 9.6, height: float = 2.9) -> tuple[Any, Any]:
+    """A Figure of ``rows`` x ``cols`` panels, ``height`` inches each, and its axes (a 2-D array).
+
+    Made with :class:`matplotlib.figure.Figure` itself, not pyplot: nothing
+    keeps it alive once the report is done with it (a service draws many), and a
+    notebook still shows it inline.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height * rows))
+    return fig, fig.subplots(rows, cols, squeeze=False)
 
 
 def plain_log_ticks(axis: Any) -> None:
@@ -113,3 +120,10 @@ def plain_log_ticks(axis: Any) -> None:
     axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
     axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0), numticks=12))
     axis.set_minor_formatter(NullFormatter())
+
+
+def line_id(quantity: str, label: str) -> str:
+    """The id of a data line (``"Z:cpid_tuned_optimal"``): an SVG element id, so no spaces, for tests and styling."""
+    import re
+
+    return f"{quantity}:{re.sub(r'[^A-Za-z0-9_.-]+', '_', label).strip('_')}"
