@@ -54,6 +54,10 @@ def check_report_dir(path: str | os.PathLike[str], force: bool = False, field: s
         raise OutputError(f"{field}: folder {parent} does not exist; create it or choose another path")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"{field}: folder {parent} is not writable; choose another path")
+    try:  # what access() cannot tell (root, a read-only or virtual file system): make a folder there, and remove it
+        os.rmdir(tempfile.mkdtemp(prefix=f".{target.name[:200]}.", suffix=".probe", dir=parent))
+    except OSError as exc:
+        raise OutputError(f"{field}: cannot make a folder in {parent}: {os_reason(exc)}; choose another path") from None
     return target
 
 
