@@ -125,7 +125,10 @@ def _render(fig: Any, fmt: str) -> bytes:
     with style.house_style():
         buf = io.BytesIO()
         # no metadata: no date (two runs give the same file) and no links to the metadata vocabularies
-        fig.savefig(buf, format=fmt, metadata={"Date": None} if fmt == "svg" else None)
+        if fmt == "png":  # zlib's fastest level: a third of the encoding time, files about a fifth larger
+            fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
+        else:
+            fig.savefig(buf, format=fmt, metadata={"Date": None} if fmt == "svg" else None)
     return buf.getvalue()
 
 

@@ -32,7 +32,7 @@ def _freq_axes(ax: Any, ylabel: str, log_y: bool = True) -> None:
     style.plain_log_ticks(ax.xaxis)
     if log_y:
         ax.set_yscale("log")
-        style.plain_log_ticks(ax.yaxis)
+        style.plain_log_ticks(ax.yaxis, minor=False)  # magnitudes span many decades: majors suffice
     ax.set_xlabel(style.FREQUENCY)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)

@@ -108,17 +108,17 @@ def new_figure(rows: int, cols: int = 1, width: float = 9.6, height: float = 2.9
     return fig, fig.subplots(rows, cols, squeeze=False)
 
 
-def plain_log_ticks(axis: Any) -> None:
-    """Plain-number labels (``0.1``, ``10``) on a log axis, minor ticks at 2 and 5 only.
+def plain_log_ticks(axis: Any, minor: bool = True) -> None:
+    """Plain-number labels (``0.1``, ``10``) on a log axis; minor ticks (unlabelled) at 2 and 5 only, or none.
 
     Readable, and about three times faster to draw than the default
     ``10^k`` labels (typeset as mathtext) and eight minor ticks a decade.
     """
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, NullLocator
 
     axis.set_major_locator(LogLocator(base=10.0, numticks=12))
     axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
-    axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0), numticks=12))
+    axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0), numticks=12) if minor else NullLocator())
     axis.set_minor_formatter(NullFormatter())
 
 
