@@ -19,7 +19,7 @@ from ..analysis.summary import AnalysisResult
 from ..errors import ParameterError
 from ..model.problem import Problem, default_problem
 from . import frequency, studies, tables
-from .data import ReportData, analysis_subjects, plant_line, subject, tuning_subjects
+from .data import GRID_POINTS, ReportData, analysis_subjects, plant_line, subject, tuning_subjects
 from .document import FigureEntry, Report
 
 
@@ -95,7 +95,7 @@ def _problem(problem: Problem | None) -> Problem:
     return default_problem() if problem is None else problem
 
 
-def report_data(result: Any, problem: Problem | None = None, gains: Any = None) -> ReportData:
+def report_data(result: Any, problem: Problem | None = None, gains: Any = None, points: int = GRID_POINTS) -> ReportData:
     """What the figures of ``result`` read (see :class:`~.data.ReportData`); ``problem`` default: the built-in one.
 
     ``result``: an :class:`~sea_tune.analysis.summary.AnalysisResult`, a
@@ -110,10 +110,10 @@ def report_data(result: Any, problem: Problem | None = None, gains: Any = None) 
     prob = _problem(problem)
     kind = kind_of(result)
     if kind == "analysis":
-        subs = analysis_subjects(result, prob) if isinstance(result, AnalysisResult) else \
-            [subject(s, prob) for s in (result if isinstance(result, Sequence) else [result])]
+        subs = analysis_subjects(result, prob, points) if isinstance(result, AnalysisResult) else \
+            [subject(s, prob, points=points) for s in (result if isinstance(result, Sequence) else [result])]
     elif kind == "tuning":
-        subs = [s for r in (result if isinstance(result, list) else [result]) for s in tuning_subjects(r, prob)]
+        subs = [s for r in (result if isinstance(result, list) else [result]) for s in tuning_subjects(r, prob, points)]
     else:
         subs = []
     plant = plant_line(prob, subs[0].frequency_hz) if subs else None
@@ -144,13 +144,14 @@ _TABLES = {"analysis": tables.analysis_tables, "tuning": tables.tuning_tables, "
 
 
 def build_report(result: Any, problem: Problem | None = None, *, gains: Any = None, title: str = "",
-                 command: str = "") -> Report:
+                 command: str = "", points: int = GRID_POINTS) -> Report:
     """The :class:`~.document.Report` of a result: every registered figure of its kind, and its tables.
 
     ``problem``: the one the result was computed on (default the built-in one); ``gains``: a simulation's
-    (default the analytic tuning, as :func:`~sea_tune.simulate`'s); ``command``: the command line, for the metadata.
+    (default the analytic tuning, as :func:`~sea_tune.simulate`'s); ``command``: the command line, for the metadata;
+    ``points``: of each frequency grid (the loop's :meth:`~sea_tune.analysis.loops.Loop.log_grid_hz`).
     """
-    data = report_data(result, problem, gains)
+    data = report_data(result, problem, gains, points)
     figures = []
     for b in FIGURES.values():
         if data.kind in b.kinds:

@@ -127,7 +127,9 @@ def re_z_figure(data: ReportData) -> Any:
         top = _band_top(data.subjects)
         grid_top = max((float(s.frequency_hz[-1]) for s in data.subjects), default=1.0)
         firsts = [float(s.summary.first_nonpassive_hz) for s in data.subjects if finite(s.summary.first_nonpassive_hz)]
-        right = min(grid_top, max([top if math.isfinite(top) else grid_top] + [1.1 * f for f in firsts]))
+        # the ideal model's band is every frequency: a linear axis to five times the target shows its features
+        shown = top if math.isfinite(top) else min(grid_top, 5.0 * (data.target_bandwidth_hz or grid_top))
+        right = min(grid_top, max([shown] + [1.1 * f for f in firsts]))
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
             keep = s.frequency_hz <= right
@@ -141,8 +143,9 @@ def re_z_figure(data: ReportData) -> Any:
                 a.plot([f1], [0.0], "X", ms=7, color=kw["color"], mec="k", mew=0.5, gid=style.line_id("first-nonpassive-mark", s.label))
         a.axhline(0.0, color=style.MARK_COLOUR, lw=0.8)
         a.axhspan(a.get_ylim()[0], 0.0, color=style.NONPASSIVE_SHADE, alpha=0.5, lw=0, label="Re Z < 0: not passive")
+        band = f"certified band [0, {top:g}] Hz" if math.isfinite(top) else "certified at every frequency"
+        a.axvspan(0.0, min(top, right), color=style.CERTIFIED_SHADE, alpha=0.35, lw=0, label=band)
         if math.isfinite(top):
-            a.axvspan(0.0, top, color=style.CERTIFIED_SHADE, alpha=0.35, lw=0, label=f"certified band [0, {top:g}] Hz")
             a.axvline(top, color=style.MARK_COLOUR, lw=0.9, ls="--")
         a.set_xlim(0.0, right)
         a.set_xlabel(style.FREQUENCY + ", linear")
