@@ -49,19 +49,28 @@ def _legend(ax: Any) -> None:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7.5)
 
 
+def _magnitude_and_phase(mag: Any, ph: Any, data: ReportData, which: str, phase: Any) -> None:
+    """Each subject's ``which`` ("H" or "Z") as magnitude and ``phase(values)``, and the plant's as a thin line."""
+    if data.plant is not None:
+        kw = style.line_style("", "plant")
+        v = getattr(data.plant, which)
+        mag.plot(data.plant.frequency_hz, np.abs(v), label="plant, no control", gid=f"{which}:plant", **kw)
+        ph.plot(data.plant.frequency_hz, phase(v), gid=style.line_id(f"{which}-phase", "plant"), **kw)
+    for s in data.subjects:
+        kw = style.line_style(s.controller, s.role)
+        v = getattr(s.response, which)
+        mag.plot(s.frequency_hz, np.abs(v), label=s.label, gid=style.line_id(which, s.label), **kw)
+        ph.plot(s.frequency_hz, phase(v), gid=style.line_id(f"{which}-phase", s.label), **kw)
+
+
 def bode_figure(data: ReportData) -> Any:
     """The torque transfer |H| and its phase, with the target bandwidth and -3 dB marked."""
     with style.house_style() as new_figure:
         fig, ax = _figure(new_figure, 2)
         mag, ph = ax[0, 0], ax[1, 0]
-        if data.plant is not None:
-            kw = style.line_style("", "plant")
-            mag.plot(data.plant.frequency_hz, np.abs(data.plant.H), label="plant, no control", gid="H:plant", **kw)
-            ph.plot(data.plant.frequency_hz, _phase_deg(data.plant.H), gid=style.line_id("H-phase", "plant"), **kw)
+        _magnitude_and_phase(mag, ph, data, "H", _phase_deg)
         for s in data.subjects:
             kw = style.line_style(s.controller, s.role)
-            mag.plot(s.frequency_hz, np.abs(s.response.H), label=s.label, gid=style.line_id("H", s.label), **kw)
-            ph.plot(s.frequency_hz, _phase_deg(s.response.H), gid=style.line_id("H-phase", s.label), **kw)
             bw, h0 = s.summary.bandwidth_hz, s.summary.dc_gain
             if finite(bw) and finite(h0):  # the summary's bandwidth, on its curve's -3 dB level
                 mag.plot([bw], [abs(h0) * HALF_POWER], "o", ms=4, color=kw["color"], mfc="white", gid=style.line_id("bandwidth-mark", s.label))
@@ -89,15 +98,8 @@ def impedance_figure(data: ReportData) -> Any:
     with style.house_style() as new_figure:
         fig, ax = _figure(new_figure, 2)
         mag, ph = ax[0, 0], ax[1, 0]
-        if data.plant is not None:
-            kw = style.line_style("", "plant")
-            mag.plot(data.plant.frequency_hz, np.abs(data.plant.Z), label="plant, no control", gid="Z:plant", **kw)
-            ph.plot(data.plant.frequency_hz, np.degrees(np.angle(data.plant.Z)), gid=style.line_id("Z-phase", "plant"), **kw)
-        for s in data.subjects:
-            kw = style.line_style(s.controller, s.role)
-            mag.plot(s.frequency_hz, np.abs(s.response.Z), label=s.label, gid=style.line_id("Z", s.label), **kw)
-            # wrapped to (-180, 180]: the passivity bound is on the phase itself, not on a multiple of 360
-            ph.plot(s.frequency_hz, np.degrees(np.angle(s.response.Z)), gid=style.line_id("Z-phase", s.label), **kw)
+        # the phase wrapped to (-180, 180]: the passivity bound is on the phase itself, not on a multiple of 360
+        _magnitude_and_phase(mag, ph, data, "Z", lambda v: np.degrees(np.angle(v)))
         ph.axhspan(90, 180, color=style.NONPASSIVE_SHADE, alpha=0.6, lw=0, label="non-passive: |phase| > 90 deg")
         ph.axhspan(-180, -90, color=style.NONPASSIVE_SHADE, alpha=0.6, lw=0)
         ph.set_ylim(-180, 180)
