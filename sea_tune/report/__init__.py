@@ -44,7 +44,7 @@ def write(result: Any, directory: str | os.PathLike[str], *, problem: Any = None
     result : object
         What :func:`sea_tune.analyze`, :func:`~sea_tune.solve` (one or a
         list), :func:`~sea_tune.front`, :func:`~sea_tune.robustness` or
-        :func:`~sea_tune.simulate` returned.
+        :func:`~sea_tune.bench.experiments.simulate` returned.
     directory : str or PathLike
         The folder to create. An existing one is refused unless ``force``,
         and even then only an earlier report (or an empty folder) is replaced.

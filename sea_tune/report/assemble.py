@@ -148,7 +148,7 @@ def build_report(result: Any, problem: Problem | None = None, *, gains: Any = No
     """The :class:`~.document.Report` of a result: every registered figure of its kind, and its tables.
 
     ``problem``: the one the result was computed on (default the built-in one); ``gains``: a simulation's
-    (default the analytic tuning, as :func:`~sea_tune.simulate`'s); ``command``: the command line, for the metadata;
+    (default the analytic tuning, as :func:`~sea_tune.bench.experiments.simulate`'s); ``command``: the command line, for the metadata;
     ``points``: of each frequency grid (the loop's :meth:`~sea_tune.analysis.loops.Loop.log_grid_hz`).
     """
     data = report_data(result, problem, gains, points)

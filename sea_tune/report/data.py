@@ -170,7 +170,7 @@ class ReportData:
     target_bandwidth_hz : float or None
         The bandwidth the designs aim at (the tuning spec's, else the problem's target), Hz.
     gains : Gains or None
-        A simulation's gains (None: the analytic tuning, as :func:`~sea_tune.simulate` defaults to).
+        A simulation's gains (None: the analytic tuning, as :func:`~sea_tune.bench.experiments.simulate` defaults to).
     """
 
     kind: str

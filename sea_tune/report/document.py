@@ -146,7 +146,7 @@ def inline_svg(svg: str, prefix: str) -> str:
     and two figures of one page must not share the ids their clip paths use.
     """
     s = _METADATA.sub("", _PROLOGUE.sub("", svg, count=1))
-    s = _XMLNS.sub("", s)
+    s = _XMLNS.sub("", s).replace(' target="_blank"', "")  # a marker's link is to a row of this page: stay on it
     ids = set(_IDS.findall(s))
     # a reference to one of the figure's own ids gets the prefix too; a link to the page (a table row) does not
     return _REFS.sub(lambda m: f"{m[1]}{prefix}-{m[2]}" if m[1] == 'id="' or m[2] in ids else m[0], s)

@@ -32,7 +32,8 @@ def fronts_figure(data: ReportData) -> Any:
             for i, p in enumerate(curve.points):
                 if not p.certified:
                     continue
-                (mark,) = ax.plot([p.x], [p.y], "o", ms=5, color=c, mfc="none" if p.dominated else c, gid=point_id(curve.controller, i))
+                (mark,) = ax.plot([p.x], [p.y], "o", ms=5, color=c, mfc="none" if p.dominated else c,
+                                  gid="marker-" + point_id(curve.controller, i))
                 mark.set_url("#" + point_id(curve.controller, i))  # matplotlib writes <a xlink:href> around the marker
             for ref in curve.references:
                 xv, yv = ref.metrics.get(fr.x), ref.metrics.get(fr.y)
