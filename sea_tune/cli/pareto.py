@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         from ..report.figures import plot_fronts
 
         figure = plot_fronts(fr, fmt=args.plot.rsplit(".", 1)[-1].lower())
+    _report.write(args, fr, prob)  # before the other files: an interrupt while it is drawn leaves none
     text = fr.to_json()
     if args.out:
         write_atomic(args.out, text + "\n", "--out")
@@ -69,7 +70,6 @@ def run(args: argparse.Namespace) -> int:
             write_atomic(args.plot, figure, "--plot")
         except OutputError as exc:
             raise OutputError(f"{exc} (--out {args.out} was written)" if args.out else str(exc)) from None
-    _report.write(args, fr, prob)
     print(text if args.json else format_front(fr))
     empty = [f"{c.controller}: {c.why_empty}" for c in fr.curves if c.why_empty]
     if empty:  # "0/0 certified" is no success: say why on stderr too

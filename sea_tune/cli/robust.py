@@ -56,9 +56,9 @@ def run(args: argparse.Namespace) -> int:
     with make_executor(args.workers, args.scheduler) as ex:
         rep = run_interruptibly(robustness, prob, ctrl.name, gains, errors, args.samples, True, seed=args.seed,
                                 executor=ex, progress=progress)
+    _report.write(args, rep, prob)  # before --out: an interrupt while it is drawn leaves no file
     text = rep.to_json()
     if args.out:
         rep.write(args.out, field="--out")
-    _report.write(args, rep, prob)
     print(text if args.json else format_robustness(rep))
     return 0 if rep.stable_fraction == 1.0 and rep.passive_fraction == 1.0 else 1

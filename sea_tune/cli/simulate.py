@@ -83,11 +83,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"sea-tune simulate: {exc}", file=sys.stderr)
         return 1
     figure = _figure(sim, fmt, args.linear) if fmt is not None else None  # drawn first: a failure writes nothing
+    _report.write(args, sim, prob, gains)  # before the other files: an interrupt while it is drawn leaves none
     if args.log:
         sim.log.decimated(args.log_every).write(args.log)
     if figure is not None:
         write_atomic(args.plot, figure, "--plot")
-    _report.write(args, sim, prob, gains)
     code = report_saturation("sea-tune simulate", sim.result, "bench.torque_limit")
     if args.json:
         from .._io import json_safe

@@ -64,13 +64,14 @@ def run(args: argparse.Namespace) -> int:
     res = run_interruptibly(solve, prob, args.controller, spec, bandwidth_hz=args.bandwidth_hz)
     if not args.json:  # the summary first, so that a failed write still shows what was found
         print(format_solve(res))
+    _report.write(args, res, prob)  # first (any status: a failed tuning's report shows its best point and why), so
+    # that an interrupt while it is drawn leaves no file at all
     if args.out:
         if res.success or args.out_always:
             res.write(args.out, field="--out")
         else:
             print(f"sea-tune solve: {args.out} not written: status {res.status}, and --out writes only a "
                   "certified (optimal) result; --out-always writes any", file=sys.stderr)
-    _report.write(args, res, prob)  # any status: a failed tuning's report shows its best point and why
     if args.json:  # after the writes: on a write error the one JSON object is the error's
         print(res.to_json())
     return 0 if res.success else 1

@@ -154,7 +154,7 @@ def build_report(result: Any, problem: Problem | None = None, *, gains: Any = No
     data = report_data(result, problem, gains, points)
     figures = []
     for b in FIGURES.values():
-        if data.kind in b.kinds:
+        if data.kind in b.kinds and (data.subjects or data.kind not in _LOOP_KINDS):  # a tuning with no gains: tables only
             fig = b.draw(data)
             if fig is not None:
                 figures.append(FigureEntry(b.name, b.title, b.caption, fig))
