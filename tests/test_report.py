@@ -126,6 +126,10 @@ def test_one_colour_per_controller_in_every_figure(analysis_report, solved_cpid_
 def test_solve_overlays_tuned_reference_and_plant_and_lists_the_certificate(solved_cpid_default):
     prob, res = solved_cpid_default
     rep = build_report(res, prob)
+    assert [f.name for f in rep.figures] == list(LOOP_FIGURES)
+    for f in rep.figures:
+        for ax in f.figure.axes:
+            assert UNIT.search(ax.get_xlabel()) and UNIT.search(ax.get_ylabel()), f.name
     ids = lines(rep.figure("impedance"))
     assert {style.line_id("Z", "cpid (tuned, optimal)"), style.line_id("Z", "cpid (reference)"), "Z:plant"} <= set(ids)
     assert ids["Z:plant"].get_linewidth() < ids[style.line_id("Z", "cpid (tuned, optimal)")].get_linewidth()

@@ -41,6 +41,8 @@ def test_a_fronts_report_links_every_marker_to_its_row():
     links = re.findall(r'<a xlink:href="#([^"]+)"', page)
     assert sorted(links) == sorted(point_id("pd-dob", i) for i in certified)  # each a row of the page, none to itself
     assert "_blank" not in page
+    hover = re.findall(r'<a xlink:href="#([^"]+)"><title>([^<]+)</title>', page)
+    assert len(hover) == len(links) and all(t.startswith(f"point: pd-dob #{i[len('point-pd-dob-'):]};") for i, t in hover)
     ax = rep.figure("fronts").axes[0]
     marks = {ln.get_gid(): ln for ln in ax.get_lines() if (ln.get_gid() or "").startswith("marker-")}
     for i in certified:

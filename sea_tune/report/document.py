@@ -101,8 +101,10 @@ class Report:
         if self.figures:
             parts.append("<nav><p>" + " · ".join(f'<a href="#fig-{f.name}">{_e(f.title)}</a>' for f in self.figures)
                          + "</p></nav>")
+        rows = {rid: "; ".join(f"{c}: {v}" for c, v in zip(t.columns, row))
+                for t in self.tables for rid, row in zip(t.row_ids, t.rows) if rid}
         for f in self.figures:
-            parts.append(f'<figure id="fig-{f.name}"><h2>{_e(f.title)}</h2>{inline_svg(self.svg(f.name), f.name)}'
+            parts.append(f'<figure id="fig-{f.name}"><h2>{_e(f.title)}</h2>{inline_svg(self.svg(f.name), f.name, rows)}'
                          f"<figcaption>{_e(f.caption)}</figcaption></figure>")
         parts += [_html_table(t) for t in self.tables]
         return "\n".join(parts)
@@ -136,20 +138,26 @@ _PROLOGUE = re.compile(r"\A.*?(?=<svg)", re.S)
 _METADATA = re.compile(r"<metadata>.*?</metadata>\s*", re.S)
 _XMLNS = re.compile(r'\s+xmlns(?::\w+)?="[^"]*"')
 _IDS = re.compile(r'\bid="([^"]+)"')
+_LINKS = re.compile(r'<a xlink:href="#([^"]+)"[^>]*>')
 _REFS = re.compile(r'(\bid="|url\(#|href="#)([^")]+)')
 
 
-def inline_svg(svg: str, prefix: str) -> str:
+def inline_svg(svg: str, prefix: str, hover: dict[str, str] | None = None) -> str:
     """An SVG document made an element of an HTML page: no prologue, metadata or namespace URLs, ids made unique.
 
     HTML parses ``svg`` and ``xlink:href`` without namespace declarations,
     and two figures of one page must not share the ids their clip paths use.
+    A link to a row of the page (a front's marker) gets that row's text as
+    its hover text (``hover``: row id to text).
     """
     s = _METADATA.sub("", _PROLOGUE.sub("", svg, count=1))
     s = _XMLNS.sub("", s).replace(' target="_blank"', "")  # a marker's link is to a row of this page: stay on it
     ids = set(_IDS.findall(s))
     # a reference to one of the figure's own ids gets the prefix too; a link to the page (a table row) does not
-    return _REFS.sub(lambda m: f"{m[1]}{prefix}-{m[2]}" if m[1] == 'id="' or m[2] in ids else m[0], s)
+    s = _REFS.sub(lambda m: f"{m[1]}{prefix}-{m[2]}" if m[1] == 'id="' or m[2] in ids else m[0], s)
+    if hover:
+        s = _LINKS.sub(lambda m: m[0] + (f"<title>{_e(hover[m[1]])}</title>" if m[1] in hover else ""), s)
+    return s
 
 
 def _e(x: Any) -> str:
