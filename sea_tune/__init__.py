@@ -79,7 +79,7 @@ _EXPORTS: dict[str, str] = {
 #: public names that are another public name: the summary's names before issue 14
 _ALIASES: dict[str, str] = {"ControllerReport": "LoopSummary"}
 
-#: public names that are a subpackage itself: ``report`` (figures), callable as the deprecated ``summarize``
+#: public names that are a subpackage itself: ``report`` (reports and figures), callable: ``report(result, DIR)`` writes one
 _SUBPACKAGES = ("report",)
 
 

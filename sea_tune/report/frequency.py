@@ -157,6 +157,14 @@ def re_z_figure(data: ReportData) -> Any:
         return fig
 
 
+def _at_most_decades(ax: Any, decades: float) -> None:
+    """Show at most ``decades`` below the panel's largest value (a sampled loop's zero near Nyquist dives to 1e-22)."""
+    tops = [float(np.nanmax(ln.get_ydata())) for ln in ax.get_lines() if len(ln.get_ydata())]
+    if tops and np.isfinite(max(tops)) and max(tops) > 0:
+        low, high = ax.get_ylim()
+        ax.set_ylim(max(low, max(tops) * 10.0 ** -decades), high)
+
+
 def _sensors(subjects: list[Subject]) -> list[str]:
     used = {k for s in subjects for k in s.response.T}
     return [k for k in SENSORS if k in used]
@@ -173,11 +181,14 @@ def noise_figure(data: ReportData) -> Any:
                     continue
                 kw = style.line_style(s.controller, s.role)
                 asd = np.abs(s.response.T[sensor]) * s.sigmas[sensor]
-                a.plot(s.frequency_hz, asd, label=s.label, gid=style.line_id(f"T_{sensor}", s.label), **kw)
                 pk = s.summary.noise_asd_peak.get(sensor, {})
+                at_dc = pk.get("hz") == 0 and finite(pk.get("asd"))  # no place on a log axis: said in the legend
+                label = s.label + (f" (peak {pk['asd']:.3g} N m at 0 Hz)" if at_dc else "")
+                a.plot(s.frequency_hz, asd, label=label, gid=style.line_id(f"T_{sensor}", s.label), **kw)
                 if finite(pk.get("asd")) and finite(pk.get("hz")) and pk["hz"] > 0:
                     a.plot([pk["hz"]], [pk["asd"]], "^", ms=5, color=kw["color"], mec="k", mew=0.4, gid=style.line_id(f"asd-peak-mark-{sensor}", s.label))
             _freq_axes(a, "|T| sigma (N m)")
+            _at_most_decades(a, 6)
             a.set_title(f"Noise torque from the {sensor.replace('_', ' ')} sensor "
                         f"(sigma in {SENSORS[sensor]}; triangles: the summary's peak)")
             _legend(a)
