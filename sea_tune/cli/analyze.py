@@ -23,21 +23,27 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--settling-band", metavar="FRACTION", default="0.02",
                    help="the step response's settling band, a fraction of the final value in (0, 1) (default 0.02: 2 %%)")
     a.add_argument("--json", action="store_true", help="print a JSON document instead of a table")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def run(args: argparse.Namespace) -> int:
     """Analyse and print; exit code 0."""
     from ..design.analyze import analyze
     from ..errors import SeaTuneError
+    from . import _report
     from ._format import format_model, format_reports, format_steps, parse_fraction
     from ._problem import check_sizes, load
 
     check_sizes(args)
+    _report.preflight(args)
     if args.response is not None and not args.json:
         raise SeaTuneError("--response adds H and Z to the JSON report, which the table does not show: add --json")
     prob, _ = load(args.problem)  # the [tune] table too: every command judges the file alike
     settling = parse_fraction("--settling-band", args.settling_band)
     res = analyze(prob, args.controller, ideal=args.ideal, response=args.response, settling_band=settling)
+    _report.write(args, res, prob)
     if args.json:
         print(json.dumps(res.to_dict(), indent=2))
         return 0

@@ -27,6 +27,9 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--json", action="store_true", help="print the fronts as JSON (no progress bar)")
     a.add_argument("--out", metavar="FILE", help="also write the JSON to FILE, atomically")
     a.add_argument("--plot", metavar="FILE", help="draw the fronts (PNG or SVG by extension; needs matplotlib)")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from ..fronts.plan import preflight
     from ..fronts.run import run_plan
     from ..fronts.spec import FrontSpec
+    from . import _report
     from ._format import format_front
     from ._problem import check_sizes, load
     from ._progress import progress_bar
@@ -44,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     # the paths themselves were checked by main before any work (cli.main.PATHS)
     check_sizes(args)
+    _report.preflight(args)
     if args.plot and not args.plot.lower().endswith((".png", ".svg")):
         raise SeaTuneError(f"--plot: {args.plot} must end in .png or .svg")
     prob, spec = load(args.problem, ideal=args.ideal)
@@ -56,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         from ..report.figures import plot_fronts
 
         figure = plot_fronts(fr, fmt=args.plot.rsplit(".", 1)[-1].lower())
+    _report.write(args, fr, prob)  # before the other files: an interrupt while it is drawn leaves none
     text = fr.to_json()
     if args.out:
         write_atomic(args.out, text + "\n", "--out")

@@ -34,6 +34,9 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     a.add_argument("--settling-band", metavar="FRACTION", default=None,
                    help="step: the settling band, a fraction of the final value in (0, 1) (default 0.02: 2 %%)")
     a.add_argument("--plot", metavar="FILE", help="draw the result: FILE.png, .svg or .pdf (needs matplotlib)")
+    from . import _report
+
+    _report.add_arguments(a)
 
 
 def plot_format(path: str) -> str:
@@ -62,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.experiments import BenchDiverged, simulate
     from ..errors import SeaTuneError
     from ..model.controllers import get_controller
+    from . import _report
     from ._format import parse_fraction
     from ._problem import load, load_gains_file
     from ._progress import progress_bar
@@ -73,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and args.experiment == "step":
         raise SeaTuneError("--plot draws identification and impact runs; for a step write the signals with --log")
     fmt = plot_format(args.plot) if args.plot is not None else None
+    _report.preflight(args)
     if args.log_every < 1:
         raise SeaTuneError(f"--log-every must be a whole number >= 1, got {args.log_every}")
     prob, _ = load(args.problem)
@@ -88,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"sea-tune simulate: {exc}", file=sys.stderr)
         return 1
     figure = _figure(sim, fmt, args.linear) if fmt is not None else None  # drawn first: a failure writes nothing
+    _report.write(args, sim, prob, gains)  # before the other files: an interrupt while it is drawn leaves none
     if args.log:
         sim.log.decimated(args.log_every).write(args.log)
     if figure is not None:

@@ -33,6 +33,9 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
         "--out-always", action="store_true",
         help="with --out: write the result whatever its status (infeasible, not_certified, ...)",
     )
+    from . import _report
+
+    _report.add_arguments(so)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -42,12 +45,14 @@ def run(args: argparse.Namespace) -> int:
     from .._validate import within
     from ..errors import SeaTuneError
     from ..tuning.solve import solve
+    from . import _report
     from ._format import format_solve
     from ._problem import load
     from ._signals import run_interruptibly
 
     if args.out_always and not args.out:
         raise SeaTuneError("--out-always needs --out FILE")
+    _report.preflight(args)
     # --out itself was checked by main before any work (cli.main.PATHS)
     prob, spec = load(args.problem, ideal=args.ideal)
     if args.method is not None:
@@ -67,12 +72,14 @@ def run(args: argparse.Namespace) -> int:
     res = run_interruptibly(solve, prob, args.controller, spec, bandwidth_hz=args.bandwidth_hz)
     if not args.json:  # the summary first, so that a failed write still shows what was found
         print(format_solve(res))
+    _report.write(args, res, prob)  # first (any status: a failed tuning's report shows its best point and why), so
+    # that an interrupt while it is drawn leaves no file at all
     if args.out:
         if res.success or args.out_always:
             res.write(args.out, field="--out")
         else:
             print(f"sea-tune solve: {args.out} not written: status {res.status}, and --out writes only a "
                   "certified (optimal) result; --out-always writes any", file=sys.stderr)
-    if args.json:  # after the write: on a write error the one JSON object is the error's
+    if args.json:  # after the writes: on a write error the one JSON object is the error's
         print(res.to_json())
     return 0 if res.success else 1
