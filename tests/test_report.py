@@ -24,7 +24,7 @@ from sea_tune.report.data import GRID_POINTS  # noqa: E402
 from sea_tune.report.folder import write_files  # noqa: E402
 from sea_tune.report.studies import envelope  # noqa: E402
 
-LOOP_FIGURES = ("bode", "impedance", "re_z", "noise", "nyquist")
+LOOP_FIGURES = ("bode", "impedance", "re_z", "noise", "nyquist", "step")
 UNIT = re.compile(r"\(.+\)")
 
 
@@ -87,6 +87,11 @@ def test_the_lines_are_the_results_responses(analysis, analysis_report):
         lg = loop.loop_gain(2 * np.pi * f)
         close(ln.get_xdata(), lg.real)
         close(ln.get_ydata(), lg.imag)
+        sl = by_fig["step"][style.line_id("step", s.label)]
+        y = loop.step(sl.get_xdata() * 1e-3).torque  # the step response, from the loop rebuilt here
+        close(sl.get_ydata(), y)
+        pk = by_fig["step"][style.line_id("peak-mark", s.label)]
+        assert (pk.get_xdata()[0], pk.get_ydata()[0]) == (summary.step["peak_time_ms"], summary.step["peak"])
 
 
 def test_the_marks_are_the_summaries_figures(analysis, analysis_report):

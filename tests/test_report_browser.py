@@ -58,7 +58,7 @@ def test_the_page_renders_in_chromium_with_no_console_error(report_folder):
         title = driver.title
     finally:
         driver.quit()
-    assert len(sizes) == 5 and all(w > 100 and h > 100 for w, h in sizes), sizes
+    assert len(sizes) == 6 and all(w > 100 and h > 100 for w, h in sizes), sizes
     errors = [e for e in logs if e.get("level") in ("SEVERE", "ERROR")]
     assert not errors, errors
     assert title.startswith("sea_tune report: tuning")

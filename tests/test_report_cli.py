@@ -20,7 +20,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 CLI = [sys.executable, "-m", "sea_tune.cli"]
-FIGURES = ("bode", "impedance", "re_z", "noise", "nyquist")
+FIGURES = ("bode", "impedance", "re_z", "noise", "nyquist", "step")
 REPORT_FILES = sorted(["index.html", "report.md", *(f"{n}.{e}" for n in FIGURES for e in ("svg", "png"))])
 #: the missing-matplotlib case: the import fails as it does where matplotlib is not installed
 NO_MATPLOTLIB = "import sys; sys.modules['matplotlib'] = None; from sea_tune.cli.main import main; sys.exit(main(sys.argv[1:]))"

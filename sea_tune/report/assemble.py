@@ -74,6 +74,9 @@ for _b in (
                   "The loop broken at the motor torque. Squares: -1/gain margin on the real axis. Arcs: from the gain "
                   "crossover to -1 along |L| = 1, the phase margin; the delay margin is that angle over the crossover "
                   "frequency (legend)."),
+    FigureBuilder("step", "Step response", _LOOP_KINDS, frequency.step_figure,
+                  "The spring torque's response to a unit step of the desired torque, on the model in use (between "
+                  "samples too, under the held, delayed command); the figures are the summary's step figures."),
     FigureBuilder("fronts", "Trade-off fronts", ("front",), studies.fronts_figure,
                   "Each controller's certified points (filled: non-dominated, hollow: dominated); each marker links to its "
                   "row of the table of points, with its gains and certificate."),

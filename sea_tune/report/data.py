@@ -58,6 +58,8 @@ class Subject:
     response: FrequencyResponse
     loop_gain: np.ndarray
     sigmas: dict[str, float] = field(default_factory=dict)
+    #: the torque's response to a unit step of tau_d (:meth:`Loop.step`), on a grid to twice the summary's horizon
+    step: Any = None
 
     @property
     def frequency_hz(self) -> np.ndarray:
@@ -104,7 +106,18 @@ def subject(summary: LoopSummary, problem: Problem, role: str = "analytic", labe
         response=loop.response(f),
         loop_gain=np.asarray(loop.loop_gain(TWO_PI * f)),
         sigmas={s: problem.sensors.sigma(s) for s in loop.T},
+        step=_step(loop, summary),
     )
+
+
+def _step(loop: Loop, summary: LoopSummary) -> Any:
+    """The step response to show: up to 1.5 times the settling time (or the horizon), 600 points; None if unstable."""
+    info = summary.step or {}
+    if not info.get("stable", False):
+        return None
+    ts = info.get("settling_time_ms")
+    end_ms = 1.5 * ts if ts is not None and np.isfinite(ts) and ts > 0 else float(info.get("horizon_ms") or 100.0)
+    return loop.step(np.linspace(0.0, end_ms * 1e-3, 600))
 
 
 def _check_same_loop(loop: Loop, summary: LoopSummary, problem: Problem) -> None:

@@ -234,3 +234,33 @@ def _margin_marks(a: Any, s: Subject, colour: str) -> None:
     if finite(pm) and finite(fc):
         ang = np.radians(np.linspace(180.0 - pm, 180.0, 40))  # the crossover sits pm degrees from -1 on |L| = 1
         a.plot(np.cos(ang), np.sin(ang) * -1.0, color=colour, lw=2.6, alpha=0.6, solid_capstyle="butt", gid=style.line_id("delay-margin-arc", s.label))
+
+
+def step_figure(data: ReportData) -> Any:
+    """Torque's response to a unit step of tau_d, with each design's overshoot, rise (10-90 %) and settling marked."""
+    with style.house_style() as new_figure:
+        fig, ax = _figure(new_figure, 1, height=3.6)
+        a = ax[0, 0]
+        for s in data.subjects:
+            if s.step is None:
+                continue
+            kw = style.line_style(s.controller, s.role)
+            info = s.summary.step
+            y_ss = info.get("steady_state_value", 1.0)
+            label = (f"{s.label}: overshoot {info['overshoot_pct']:.3g} %, rise {info['rise_time_ms']:.3g} ms, "
+                     f"settling {info['settling_time_ms']:.3g} ms")
+            a.plot(1e3 * s.step.time_s, s.step.torque, label=label, gid=style.line_id("step", s.label), **kw)
+            pk = info.get("peak_time_ms")
+            if pk is not None and finite(pk):
+                a.plot([pk], [info["peak"]], "^", ms=7, color=kw["color"], mec="k", mew=0.5, gid=style.line_id("peak-mark", s.label))
+            st_ms = info.get("settling_time_ms")
+            if st_ms is not None and finite(st_ms):
+                a.axvline(st_ms, color=kw["color"], lw=0.8, ls=":", gid=style.line_id("settling-mark", s.label))
+            band = info.get("settling_band", 0.02)
+            a.axhspan(y_ss * (1 - band), y_ss * (1 + band), color=kw["color"], alpha=0.08, lw=0)
+        a.axhline(1.0, color=style.MARK_COLOUR, lw=0.8, ls="--")
+        a.set_xlabel("time (ms)")
+        a.set_ylabel("spring torque per unit step (N m / N m)")
+        a.set_title("Step response of tau_d (triangles: peaks; dotted: settling times; bands: the settling band)")
+        _legend(a)
+        return fig

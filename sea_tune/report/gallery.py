@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 #: which figures of which report the gallery shows
-ANALYSIS = ("bode", "impedance", "re_z", "noise", "nyquist")
+ANALYSIS = ("bode", "impedance", "re_z", "noise", "nyquist", "step")
 SOLVE = ("impedance", "re_z")
 POINTS = 200
 
