@@ -41,6 +41,12 @@ def umask():
 #: fast tier (the README's test command, ``-m "not acceptance"``) leaves out. Listed here, in one place, by node
 #: id prefix, so the tiers are visible at a glance; each has a shorter sibling in the fast tier named beside it.
 ACCEPTANCE = (
+    # the tuning notebook: three robust solves in a kernel, 17-26 s (fast: the other four notebooks)
+    "tests/test_notebooks.py::test_notebook_executes_with_its_figures_in_under_a_minute[03-tuning]",
+    # the robust default's study over 73 plants and the reference's feasibility in 18 scenarios for four
+    # controllers (fast: the box, the float32 and margin checks, robustness 0 against the record)
+    "tests/test_robust_default.py::test_the_default_cpid_passes_the_robustness_study",
+    "tests/test_robust_default.py::test_the_reference_is_a_feasible_point_of_the_robust_spec",
     # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
     "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,
