@@ -9,7 +9,7 @@ exactly (:func:`sea_tune.exact.passivity.largest_nonnegative_shift`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,7 @@ from ..model.implementation import Implementation
 from ..model.plant import Plant
 from ..model.problem import Problem
 from .sampled import SampledLoop
+from .search import brentq
 
 
 def alpha_max(addon: Addon, plant: Plant, inner: Gains, filter_hz: float) -> float:
@@ -119,10 +120,7 @@ def alpha_max_sampled(addon: Addon, problem: Problem, inner: Gains, filter_hz: f
     if float_margin(1.0) > 0 and proved(1.0):
         return 1.0
     # the float estimate of the crossing places the proofs: passive just below it, not just above
-    a, b = 0.0, 1.0
-    for _ in range(36):  # to 1.5e-11: well inside rtol
-        m = 0.5 * (a + b)
-        a, b = (m, b) if float_margin(m) > 0 else (a, m)
+    a = _float_crossing(float_margin)
     lo, hi = 0.0, 1.0  # proved passive at lo; not proved passive at hi
     for step in (rtol / 2, 1e-5, 1e-3, 1e-1):
         trial = a * (1 - step)
@@ -137,3 +135,29 @@ def alpha_max_sampled(addon: Addon, problem: Problem, inner: Gains, filter_hz: f
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if proved(mid) else (lo, mid)
     return lo
+
+
+#: the float crossing's absolute tolerance in alpha (alpha <= 1): well inside the proofs' rtol
+CROSSING_XTOL = 1e-12
+
+
+def _float_crossing(margin: Callable[[float], float]) -> float:
+    """Where the float margin (smallest Re Z on the band, -1 if unstable) of a loop at alpha crosses zero on ``[0, 1]``.
+
+    Brent's method on the bracket: about 10 evaluations of the dense min Re Z
+    where a bisection to the same tolerance takes 40 (a monotone margin, as
+    an add-on's is, has the one crossing). A margin of one sign at both ends
+    gives that end: 0 if not positive at 0, else 1.
+    """
+    seen: dict[float, float] = {}
+
+    def once(x: float) -> float:  # the ends are asked again by brentq
+        if x not in seen:
+            seen[x] = margin(x)
+        return seen[x]
+
+    if once(0.0) <= 0:
+        return 0.0
+    if once(1.0) > 0:
+        return 1.0
+    return brentq(once, 0.0, 1.0, xtol=CROSSING_XTOL)

@@ -129,15 +129,18 @@ def series_expansion(value: Callable[[float, Any, int], Any], *, order: int = 10
         cs = list(f.coeffs())  # trailing coefficients that are exactly zero are not listed
         return cs + [acb(0)] * (n - len(cs))
 
+    def tail(a: float, b: float) -> Any:
+        """The next coefficient over [a, b], centred at its midpoint (a ball evaluation)."""
+        m, r = 0.5 * (a + b), 0.5 * (b - a)
+        with _series_cap(order + 2):
+            nxt = coeffs(value(m, flint.arb(0, r), order + 2), order + 2)[order + 1]
+        return abs(nxt) if nxt.is_finite() else None
+
     def expand(c: float, a: float, b: float) -> Expansion:
         with _series_cap(order + 2):
             cs = coeffs(value(c, flint.arb(0), order + 1), order + 1)
-            tail = None
-            if b > a:  # the next coefficient over [a, b], centred at its midpoint
-                m, r = 0.5 * (a + b), 0.5 * (b - a)
-                nxt = coeffs(value(m, flint.arb(0, r), order + 2), order + 2)[order + 1]
-                tail = abs(nxt) if nxt.is_finite() else None
-        return Expansion(cs, tail)
+        # the remainder's bound only when a proof asks for it (lazily)
+        return Expansion(cs, None, (lambda: tail(a, b)) if b > a else None)
 
     return expand
 

@@ -40,7 +40,8 @@ import math
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -77,6 +78,19 @@ class Expansion:
 
     coeffs: Sequence[Any]
     tail: Any
+    #: computes ``tail`` on first use instead (see :attr:`bound`): a proof that fails on the polynomial part
+    #: alone never needs it, and it is the costlier half of an expansion (a ball evaluation)
+    lazy_tail: Callable[[], Any] | None = field(default=None, compare=False, repr=False)
+
+    @cached_property
+    def bound(self) -> Any:
+        """``tail``, or what ``lazy_tail`` gives (None where it cannot be bounded: a ball division by 0)."""
+        if self.lazy_tail is None:
+            return self.tail
+        try:
+            return self.lazy_tail()
+        except (ValueError, ZeroDivisionError):
+            return None
 
 
 #: ``expand(c, a, b)`` -> Expansion of F at the real point c, its remainder bounded for x in [a, b].
@@ -268,7 +282,10 @@ def _prove_centred(search: _Search, a: float, b: float, m: Any) -> bool | Interv
         search.best = [float(g0.mid()), c]
     if g0 < m:
         return IntervalVerdict(False, float(g0.mid()), c, c, search.evals)
-    return bool(_lower_bound(e, r) >= m)
+    part = _polynomial_bound(e, r)
+    if not part >= m:  # the remainder only lowers the bound: no need to compute it
+        return False
+    return bool(part - _remainder(e, r) >= m)
 
 
 def _safe(expand: Expand, c: float, a: float, b: float) -> Expansion | None:
@@ -286,13 +303,14 @@ def _remainder(e: Expansion, t: float) -> Any:
     """The bound ``B |t|^(K+1)`` of the Taylor remainder, or infinity."""
     import flint
 
-    if e.tail is None or not e.tail.is_finite():
+    tail = e.bound
+    if tail is None or not tail.is_finite():
         return flint.arb("inf")
-    return e.tail * flint.arb(t) ** len(e.coeffs)
+    return tail * flint.arb(t) ** len(e.coeffs)
 
 
-def _lower_bound(e: Expansion, r: float) -> Any:
-    """A rigorous lower bound of ``Re F(c + t)`` for ``|t| <= r``."""
+def _polynomial_bound(e: Expansion, r: float) -> Any:
+    """A rigorous lower bound of the Taylor polynomial ``sum Re F_k t^k`` for ``|t| <= r`` (no remainder)."""
     import flint
 
     a = [x.real for x in e.coeffs]
@@ -301,7 +319,7 @@ def _lower_bound(e: Expansion, r: float) -> Any:
     for k in range(3, len(a)):
         tail = tail + abs(a[k]) * rr**k
     quad = _quad_min(a[0], a[1] if len(a) > 1 else flint.arb(0), a[2] if len(a) > 2 else flint.arb(0), rr)
-    return quad - tail - _remainder(e, r)
+    return quad - tail
 
 
 def _quad_min(a0: Any, a1: Any, a2: Any, r: Any) -> Any:
