@@ -26,11 +26,12 @@ class NotchedLoop(SampledLoop):
         wn, zz, zp = self.notch
         return s * s + 2 * zz * wn * s + wn * wn, s * s + 2 * zp * wn * s + wn * wn
 
-    def fractions(self, w):  # the float responses are made from these
-        out = dict(super().fractions(w))
-        zn, zd = self._factors(1j * np.asarray(w, float))
-        num, den = out["H"]
-        out["H"] = (num * zn, den * zd)
+    def fractions(self, w, which=None):  # the float responses are made from these
+        out = dict(super().fractions(w, which))
+        if "H" in out:
+            zn, zd = self._factors(1j * np.asarray(w, float))
+            num, den = out["H"]
+            out["H"] = (num * zn, den * zd)
         return out
 
     def fraction_series(self, c, t0, n, which=("H", "Z")):

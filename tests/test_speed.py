@@ -84,3 +84,70 @@ def test_the_float_crossing_of_a_margin_of_one_sign_is_an_end():
     assert _float_crossing(lambda x: -1.0) == 0.0
     assert _float_crossing(lambda x: 0.0) == 0.0
     assert _float_crossing(lambda x: 1.0 + x) == 1.0
+
+
+# ------------------------------------------------------------------ the hold's series near DC
+
+
+@pytest.mark.parametrize("c, rad", [(5e-7, 0.0), (5e-7, 1e-7), (1e-3, 0.0), (0.1, 0.0), (0.3, 0.01), (0.9, 0.05), (-0.2, 0.0)])
+def test_the_holds_coefficients_near_dc_are_tight_and_enclose_the_true_ones(c, rad):
+    """The backward recurrence's balls hold the hold's Taylor coefficients, computed two other ways at 300 bits
+    (the division, exact enough there, and the power series), and are about as narrow as the centre's ball allows:
+    the division at 53 bits had radii of 1e54 at c = 5e-7 (its terms ~1/c^k cancel)."""
+    import flint
+
+    from sea_tune.analysis.series import hold_point_series
+
+    acb, n = flint.acb, 12
+    old_prec, old_cap = flint.ctx.prec, flint.ctx.cap
+    try:
+        flint.ctx.cap = n + 2  # as the proofs run it (series._series_cap)
+        th = flint.acb_series([acb(flint.arb(c, rad)), 1], prec=n)
+        got = hold_point_series(th, n).coeffs()
+        flint.ctx.prec = 300
+        for x in (c - rad, c, c + rad):
+            if x == 0:
+                continue
+            tx = flint.acb_series([acb(x), 1], prec=n)
+            I = acb(0, 1)
+            ref = (-((-I * tx).exp() - 1) / (I * tx)).coeffs()
+            series = [sum(math.comb(m, k) * acb(x) ** (m - k) * (-I) ** m / math.factorial(m + 1) for m in range(k, 80))
+                      for k in range(n)]
+            for k in range(n):
+                assert got[k].overlaps(ref[k]) and got[k].contains(series[k]), (x, k)
+    finally:
+        flint.ctx.prec, flint.ctx.cap = old_prec, old_cap
+    widest = max(float(g.real.rad()) for g in got)
+    assert widest <= max(1e-15, 2 * rad)
+
+
+def test_the_split_polynomial_bound_is_below_the_polynomial_and_proves_what_the_crude_one_cannot():
+    import flint
+
+    from sea_tune.exact.interval import _polynomial_bound, _split_polynomial_bound
+
+    a = [13.0, 1.77e3, 1.49e5, 2e6, 3e9]  # positive on the interval, but its cubic term outweighs the crude bound
+    e = Expansion([flint.acb(x) for x in a], None)
+    r, m = 8.6e-3, flint.arb(0)
+    assert not _polynomial_bound(e, r) >= m
+    low = _split_polynomial_bound(e, r, m)
+    t = np.linspace(-r, r, 20001)
+    true_min = np.polyval(a[::-1], t).min()
+    assert low is not None and 0 <= float(low.mid()) <= true_min
+    # below m somewhere: never proved
+    assert _split_polynomial_bound(e, r, flint.arb(true_min + 1e-6)) is None
+
+
+def test_a_sampled_response_asks_for_its_own_fraction_only():
+    import sea_tune as st
+    from sea_tune.analysis.sampled import SampledLoop
+
+    prob = st.default_problem()
+    loop = SampledLoop("cpid", prob, st.analytic_gains("cpid", prob))
+    w = np.linspace(1.0, 3000.0, 97)
+    every = loop.fractions(w)
+    for key in ("H", "Z", *[f"T:{s}" for s in loop.controller.sensors]):
+        only = loop.fractions(w, (key,))
+        assert list(only) == [key]
+        assert np.array_equal(only[key][0], every[key][0]) and np.array_equal(only[key][1], every[key][1])
+    assert np.array_equal(loop.Z(w), every["Z"][0] / every["Z"][1])

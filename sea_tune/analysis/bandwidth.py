@@ -44,7 +44,7 @@ def proved_bandwidth_hz(loop: Any, budget: int = 4000) -> tuple[float, bool]:
     thr2_f = float(thr2)
 
     def values(th: np.ndarray) -> np.ndarray:
-        num, den = loop.fractions(th / loop.period_s)["H"]
+        num, den = loop.fractions(th / loop.period_s, ("H",))["H"]
         return np.abs(num) ** 2 - thr2_f * np.abs(den) ** 2
 
     f_max = loop.valid_below_hz

@@ -83,7 +83,8 @@ class SampledResponse:
     valid_below_hz: float
 
     def __call__(self, w: Any) -> np.ndarray:
-        return self.loop.responses(np.asarray(w, float))[self.which]
+        n, d = self.loop.fractions(np.asarray(w, float), (self.which,))[self.which]  # this one only
+        return n / d
 
     def mag(self, w: Any) -> np.ndarray:
         """``|G(jw)|`` at ``w`` rad/s."""
@@ -194,14 +195,19 @@ class SampledLoop:
         polys = {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}
         return {kk: np.asarray([float(c) for c in v][::-1], float) for kk, v in polys.items()}
 
-    def fractions(self, w: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Numerators and denominators of H, Z and the noise sensitivities at ``w`` (rad/s); see :func:`~sea_tune.analysis.fractions.loop_fractions`."""
+    def fractions(self, w: np.ndarray, which: Sequence[str] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Numerators and denominators of H, Z and the noise sensitivities at ``w`` (rad/s); see :func:`~sea_tune.analysis.fractions.loop_fractions`.
+
+        ``which`` names the ones to compute (``"H"``, ``"Z"``, ``"T:<sensor>"``); default all.
+        """
         w = np.asarray(w, float)
         th = w * self.period_s
         zm1 = -2 * np.sin(th / 2) ** 2 + 1j * np.sin(th)  # exp(j theta) - 1 without cancellation
         polys = self._delta_polys
+        sensors = self.controller.sensors if which is None else [k[2:] for k in which if k.startswith("T:")]
+        outs = ("H", "Z") if which is None else [k for k in which if not k.startswith("T:")]
         return loop_fractions(lambda name: np.polyval(polys[name], zm1), 1j * w, hold(th),
-                              np.exp(1j * th * self.law.delay_samples), self.plant, self.controller.sensors)
+                              np.exp(1j * th * self.law.delay_samples), self.plant, sensors, outs)
 
     def responses(self, w: np.ndarray) -> dict[str, np.ndarray]:
         """H, Z and every sensor's noise sensitivity at ``w`` (rad/s), complex arrays (see :func:`~sea_tune.analysis.fractions.loop_fractions`)."""
@@ -374,7 +380,7 @@ class SampledLoop:
         scale = TWO_PI * self.period_s
 
         def values(th: np.ndarray) -> np.ndarray:
-            num, den = self.fractions(th / self.period_s)["Z"]
+            num, den = self.fractions(th / self.period_s, ("Z",))["Z"]
             return (num * np.conj(den)).real - margin * np.abs(den) ** 2
 
         lo, hi = lo_hz * scale, hi_hz * scale

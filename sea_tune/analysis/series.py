@@ -35,6 +35,9 @@ __all__ = [
 ]
 
 _SMALL_THETA = 1e-4  # below this w T the hold is evaluated from its Taylor series
+#: steps of the hold's backward recurrence beyond the coefficients asked for, where |w T| <= 1: its start's
+#: error 1/(K + 1) shrinks to at most n! / (K + 1)! (about 1e-30 for n = 12)
+HOLD_RECURRENCE_EXTRA = 20
 
 
 @dataclass(frozen=True)
@@ -171,19 +174,44 @@ def expm1_series(x: Any, n: int) -> Any:
 def hold_point_series(th: Any, n: int) -> Any:
     """Taylor coefficients of the hold ``(1 - exp(-j theta))/(j theta)`` for a series ``th = c + t``.
 
-    Away from 0 by division; where the (ball) centre ``c`` may be 0, from the
-    power series of the hold in ``th`` with a tail bound, so there is no
-    removable singularity to divide through.
+    Away from 0 (``|c| > 1``) by division. Near it, where the terms of the
+    division (about ``1/c^k``) cancel in exact arithmetic but not in ball
+    arithmetic, from ``hold(theta) = int_0^1 exp(-j theta s) ds``: the k-th
+    coefficient is ``(-j)^k/k! I_k(c)`` with ``I_k = int_0^1 s^k exp(-j c s) ds``,
+    by the backward recurrence ``I_{k-1} = (exp(-j c) + j c I_k)/k`` from
+    ``|I_K| <= 1/(K + 1)`` (its error shrinks by ``|c|/k`` a step), so there
+    is no removable singularity to divide through.
     """
     import flint
 
     acb = flint.acb
     I = acb(0, 1)
-    c0 = th.coeffs()[0] if th.coeffs() else acb(0)
-    if not c0.contains(0):
-        return -expm1_series(-I * th, n) / (I * th)
-    if c0 == 0:  # at theta = 0 exactly the coefficients are (-j)^k / (k + 1)!
+    cs = th.coeffs()
+    c0 = cs[0] if cs else acb(0)
+    if c0 == 0 and list(cs[1:2]) == [acb(1)]:  # at theta = 0 exactly the coefficients are (-j)^k / (k + 1)!
         return flint.acb_series([(-I) ** k / math.factorial(k + 1) for k in range(n)], prec=n)
+    if c0.contains(0):
+        return _hold_series_at_zero(th, c0, n)
+    if float(abs(c0).upper()) > 1 or list(cs[1:2]) != [acb(1)] or any(x != 0 for x in cs[2:]) or not c0.imag == 0:
+        return -expm1_series(-I * th, n) / (I * th)
+    K = n + HOLD_RECURRENCE_EXTRA
+    bound = flint.arb(0, 1.0 / K)  # |I_K| <= 1/(K + 1) for real c: a box holding that disc
+    ik = acb(bound, bound)
+    e, jc = (-I * c0).exp(), I * c0
+    coeffs = [acb(0)] * n
+    for k in range(K, 0, -1):
+        ik = (e + jc * ik) / k  # I_{k-1}
+        if k - 1 < n:
+            coeffs[k - 1] = (-I) ** (k - 1) / math.factorial(k - 1) * ik
+    return flint.acb_series(coeffs, prec=n)
+
+
+def _hold_series_at_zero(th: Any, c0: Any, n: int) -> Any:
+    """The hold's coefficients where the ball centre ``c0`` of ``th`` holds 0: its power series in ``th``, with a tail bound."""
+    import flint
+
+    acb = flint.acb
+    I = acb(0, 1)
     # |c| <= rad <= 1: every Taylor coefficient of order k < n of the tail beyond degree M is at most
     # sum_{m > M} C(m, k) rad^(m - k) / (m + 1)! <= sum_{m > M} 2^m / (m + 1)!  (C(m, k) <= 2^m)
     rad = float(abs(c0).upper())

@@ -283,8 +283,13 @@ def _prove_centred(search: _Search, a: float, b: float, m: Any) -> bool | Interv
     if g0 < m:
         return IntervalVerdict(False, float(g0.mid()), c, c, search.evals)
     part = _polynomial_bound(e, r)
-    if not part >= m:  # the remainder only lowers the bound: no need to compute it
-        return False
+    if not part >= m:
+        # the crude bound of the polynomial's high terms fails more often than the polynomial does: bound it
+        # on pieces of the interval (re-centred, no new expansion); the remainder only lowers the bound, so
+        # it is computed only when the polynomial alone reaches m
+        part = _split_polynomial_bound(e, r, m)
+        if part is None:
+            return False
     return bool(part - _remainder(e, r) >= m)
 
 
@@ -313,8 +318,45 @@ def _polynomial_bound(e: Expansion, r: float) -> Any:
     """A rigorous lower bound of the Taylor polynomial ``sum Re F_k t^k`` for ``|t| <= r`` (no remainder)."""
     import flint
 
-    a = [x.real for x in e.coeffs]
-    rr = flint.arb(r)
+    return _poly_lower([x.real for x in e.coeffs], flint.arb(r))
+
+
+#: levels a failed interval's Taylor polynomial is halved (re-centred on each piece, 2**depth pieces at most)
+#: before the interval itself is bisected with new expansions, which cost about 30 times as much as a piece
+POLY_SPLIT_DEPTH = 4
+
+
+def _split_polynomial_bound(e: Expansion, r: float, m: Any) -> Any:
+    """A rigorous lower bound (an exact arb point) of the Taylor polynomial of ``e`` on ``|t| <= r`` from its
+    pieces, each bounded as :func:`_polynomial_bound` about its own centre; None if some piece cannot reach ``m``
+    within :data:`POLY_SPLIT_DEPTH` halvings (or the polynomial is below ``m`` at a piece's centre)."""
+    import flint
+
+    poly = flint.arb_poly([x.real for x in e.coeffs])
+    low = None
+    stack = [(flint.arb(0), flint.arb(r), 0)]  # (centre, radius, depth): halving is exact in binary
+    while stack:
+        u, rho, depth = stack.pop()
+        q = poly(flint.arb_poly([u, 1])).coeffs()  # p(u + v), a polynomial in v
+        if not q:
+            q = [flint.arb(0)]
+        bound = _poly_lower(q, rho)
+        if bound >= m:
+            lb = bound.lower()
+            low = lb if low is None or lb < low else low
+        elif depth < POLY_SPLIT_DEPTH and not q[0] < m:
+            h = rho / 2
+            stack += [(u + h, h, depth + 1), (u - h, h, depth + 1)]
+        else:
+            return None
+    return low
+
+
+def _poly_lower(a: Sequence[Any], rr: Any) -> Any:
+    """A rigorous lower bound of ``sum a_k t^k`` (real arb coefficients) for ``|t| <= rr``: the quadratic part
+    exactly (:func:`_quad_min`), the rest by absolute values."""
+    import flint
+
     tail = flint.arb(0)
     for k in range(3, len(a)):
         tail = tail + abs(a[k]) * rr**k
