@@ -8,7 +8,6 @@ its model. So this module imports no loop type.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping
 from typing import Any, Protocol
 
@@ -75,30 +74,16 @@ def noise_asd(t: RationalLike, sigma: float, f_hz: Any) -> np.ndarray:
     return t.mag(TWO_PI * np.asarray(f_hz, float)) * sigma
 
 
-def noise_rms(t: RationalLike, sigma: float, band_hz: tuple[float, float]) -> float:
+def noise_rms(t: RationalLike, sigma: float, band_hz: tuple[float, float], *, rtol: float = 1e-9) -> float:
     """RMS output torque from white sensor noise of standard deviation ``sigma`` spread over ``band_hz``.
 
     The noise has the flat one-sided PSD ``sigma^2 / (f_hi - f_lo)``, so
-    ``T = 1`` returns ``sigma``: ``rms^2 = mean over the band of |T|^2 sigma^2``.
+    ``T = 1`` returns ``sigma``: ``rms^2 = mean over the band of |T|^2 sigma^2``,
+    by :func:`rms_on_panels` split at the exact resonance (not scipy's quad,
+    whose import was 0.3 s of every ideal-model command).
     """
-    from scipy.integrate import IntegrationWarning, quad
-
-    lo, hi = band_hz
-    g = lambda f: float(t.mag(TWO_PI * f)) ** 2  # noqa: E731
-    # split at the resonance and at decades so quad sees every feature
     _, wpk = peak_gain(t)
-    pts = sorted({p for p in [wpk / TWO_PI] + [10.0**k for k in range(-3, 6)] if lo < p < hi})
-    edges = [lo, *pts, hi]
-    total = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", IntegrationWarning)
-        for a, b in zip(edges, edges[1:]):
-            try:
-                total += quad(g, a, b, limit=200, epsabs=0.0, epsrel=1e-9)[0]
-            except IntegrationWarning:  # roundoff-limited: a dense composite rule is exact enough
-                f = np.linspace(a, b, 20001)
-                total += float(np.trapezoid(t.mag(TWO_PI * f) ** 2, f))
-    return sigma * math.sqrt(total / (hi - lo))
+    return rms_on_panels(t, sigma, band_hz, wpk, rtol)
 
 
 #: panels per decade of :func:`linear_band_nodes`, and its Gauss-Legendre nodes per panel
@@ -217,8 +202,15 @@ def noise_rms_numeric(t: Any, sigma: float, band_hz: tuple[float, float], *, rto
     ``rms^2 = (sigma^2 / (f_hi - f_lo)) int |T|^2 df``, by composite Gauss-Legendre on panels at
     decades and at the peak of ``|T|``, doubled until two estimates agree to ``rtol``.
     """
+    _, wpk = peak_numeric(t, band_hz[1])
+    return rms_on_panels(t, sigma, band_hz, wpk, rtol)
+
+
+def rms_on_panels(t: Any, sigma: float, band_hz: tuple[float, float], w_peak: float, rtol: float = 1e-9) -> float:
+    """``sigma sqrt(mean over band_hz of |T|^2)``: composite 16-point Gauss-Legendre on panels split at the decades
+    and at the peak of ``|T|`` (``w_peak``, rad/s), each halved until two estimates agree to ``rtol``."""
     lo, hi = band_hz
-    _, wpk = peak_numeric(t, hi)
+    wpk = w_peak
     pts = sorted({p for p in [wpk / TWO_PI] + [10.0**k for k in range(-3, 6)] if lo < p < hi})
     edges = np.array([lo, *pts, hi])
     x16, w16 = np.polynomial.legendre.leggauss(16)
