@@ -151,3 +151,36 @@ def test_a_sampled_response_asks_for_its_own_fraction_only():
         assert list(only) == [key]
         assert np.array_equal(only[key][0], every[key][0]) and np.array_equal(only[key][1], every[key][1])
     assert np.array_equal(loop.Z(w), every["Z"][0] / every["Z"][1])
+
+
+# ------------------------------------------------------------------ the ideal loop's noise RMS
+
+
+def test_the_ideal_noise_rms_is_quads_to_1e_12():
+    from scipy.integrate import quad
+
+    import sea_tune as st
+    from sea_tune.analysis import metrics
+    from sea_tune.design.rules import closed_loop
+    from sea_tune.units import TWO_PI
+
+    prob = st.default_problem().ideal()
+    for name in ("pd", "cpid", "fsft-dob"):
+        for t in closed_loop(name, prob).T.values():
+            for lo, hi in ((0.0, 500.0), (1.0, 200.0)):
+                pts = {metrics.peak_gain(t)[1] / TWO_PI, *[10.0**k for k in range(-3, 6)]}
+                edges = [lo, *sorted(x for x in pts if lo < x < hi), hi]
+                ref = sum(quad(lambda f, t=t: float(t.mag(TWO_PI * f)) ** 2, a, b, limit=200, epsabs=0.0, epsrel=1e-12)[0]
+                          for a, b in zip(edges, edges[1:]))
+                assert metrics.noise_rms(t, 1.0, (lo, hi)) == pytest.approx(math.sqrt(ref / (hi - lo)), rel=1e-12)
+
+
+def test_ideal_model_commands_import_no_scipy():
+    import subprocess
+    import sys
+
+    code = ("import sys, io, contextlib\nfrom sea_tune.cli.main import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n    main(['analyze', '--ideal', '--json'])\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
