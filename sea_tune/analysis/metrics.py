@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -86,6 +87,14 @@ def noise_rms(t: RationalLike, sigma: float, band_hz: tuple[float, float], *, rt
     return rms_on_panels(t, sigma, band_hz, wpk, rtol)
 
 
+@lru_cache(maxsize=8)
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """numpy's ``leggauss(n)`` nodes and weights on [-1, 1], computed once per ``n`` (read-only: shared)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
+
+
 #: panels per decade of :func:`linear_band_nodes`, and its Gauss-Legendre nodes per panel
 RMS_PANELS_PER_DECADE = 6
 RMS_NODES_PER_PANEL = 8
@@ -108,7 +117,7 @@ def linear_band_nodes(band_hz: tuple[float, float]) -> tuple[np.ndarray, np.ndar
     e = np.geomspace(bottom, hi, n + 1)
     if lo < bottom:
         e = np.concatenate([[lo], e])
-    x, w = np.polynomial.legendre.leggauss(RMS_NODES_PER_PANEL)
+    x, w = gauss_legendre(RMS_NODES_PER_PANEL)
     a, b = e[:-1, None], e[1:, None]
     f = (0.5 * (b - a) * x + 0.5 * (a + b)).ravel()
     wt = (0.5 * (b - a) * w).ravel() / (hi - lo)
@@ -129,7 +138,7 @@ def log_band_nodes(band_hz: tuple[float, float], per_decade: int = IMPEDANCE_NOD
     """
     lo, hi = (math.log10(b) for b in band_hz)
     panels = max(1, math.ceil((hi - lo) * per_decade / 16 - 1e-9))
-    x, w = np.polynomial.legendre.leggauss(16)
+    x, w = gauss_legendre(16)
     e = np.linspace(lo, hi, panels + 1)
     a, b = e[:-1, None], e[1:, None]
     u = (0.5 * (b - a) * x + 0.5 * (a + b)).ravel()
@@ -213,7 +222,7 @@ def rms_on_panels(t: Any, sigma: float, band_hz: tuple[float, float], w_peak: fl
     wpk = w_peak
     pts = sorted({p for p in [wpk / TWO_PI] + [10.0**k for k in range(-3, 6)] if lo < p < hi})
     edges = np.array([lo, *pts, hi])
-    x16, w16 = np.polynomial.legendre.leggauss(16)
+    x16, w16 = gauss_legendre(16)
     prev = math.nan
     for level in range(12):
         sub = 2**level
