@@ -266,8 +266,6 @@ class TunerNLP:
         self._terms = terms
         opts = settings.options(cheap_hessian=not terms.exact_hessian and not elastic)
         self.solver = ca.nlpsol("sea_tune", "ipopt", {"x": y, "f": f, "g": g, "p": pv}, opts)
-        self.g_fun = ca.Function("g", [y, pv], [g])
-        self.f_fun = ca.Function("f", [y, pv], [f])
 
     def _add_constraint(self, gi: int, con: Constraint, terms: Terms, grids: Mapping[str, np.ndarray], acc: _Rows,
                         r: Resolved, y: Any) -> None:
