@@ -15,9 +15,10 @@ what                                               target (after / before)
 ``sea-tune analyze --ideal``                       <= 1.5x ``import numpy, scipy.optimize``
 =================================================  ======================
 
-Every figure is a whole process's wall time; the solves' ``solve_time_s`` (the core ``solve()`` call)
-is recorded beside it. The answers are compared too: a speed-up that changes an objective by more
-than 1e-9 dB, or a certified status, is reported as such.
+Every figure is a whole process's wall time (the targets' measure), with its CPU time (user + system)
+beside it, steadier on a shared machine; the solves' ``solve_time_s`` (the core ``solve()`` call) too.
+The answers are compared too: a speed-up that changes an objective by more than 1e-9 dB, or a
+certified status, is reported as such.
 
 Run: ``python benchmarks/bench_speed.py [--before df10cc1] [--runs 3] [--json benchmarks/bench_speed.json]``.
 """
@@ -55,14 +56,18 @@ CASES: dict[str, list[str]] = {
 TARGETS = {"solve_cpid": 1 / 3, "solve_cpid_ideal": 1 / 3, "front_cpid_ideal_20": 1 / 2, "analyze": 1 / 2}
 
 
-def timed(args: list[str], src: Path, cwd: str) -> tuple[float, str]:
+def timed(args: list[str], src: Path, cwd: str) -> tuple[float, float, str]:
+    """Wall time and CPU time (user + system, s) of one process, and its stdout.
+
+    The CPU time is the steadier figure on a shared machine: other jobs lengthen the wall time of both trees.
+    """
     env = dict(os.environ, PYTHONPATH=str(src))
-    t0 = time.perf_counter()
+    c0, t0 = os.times(), time.perf_counter()
     out = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, check=False)
-    wall = time.perf_counter() - t0
+    wall, c1 = time.perf_counter() - t0, os.times()
     if out.returncode not in (0, 1):
         raise RuntimeError(f"{args} failed ({out.returncode}): {out.stderr[-800:]}")
-    return wall, out.stdout
+    return wall, (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system), out.stdout
 
 
 def answer(name: str, stdout: str) -> dict[str, Any] | None:
@@ -88,7 +93,9 @@ def main() -> int:
     dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
                                 capture_output=True, text=True).stdout.strip())
     names = args.only or list(CASES)
+    load0 = os.getloadavg()
     walls: dict[str, dict[str, list[float]]] = {k: {n: [] for n in names} for k in ("before", "after")}
+    cpus: dict[str, dict[str, list[float]]] = {k: {n: [] for n in names} for k in ("before", "after")}
     answers: dict[str, dict[str, Any]] = {"before": {}, "after": {}}
     with tempfile.TemporaryDirectory() as tmp:
         wt = Path(tmp) / "before-tree"
@@ -99,8 +106,9 @@ def main() -> int:
                 for _ in range(args.runs):
                     for n in names:
                         for k in ("before", "after"):
-                            w, out = timed(CASES[n], where[k], cwd)
+                            w, cpu, out = timed(CASES[n], where[k], cwd)
                             walls[k][n].append(w)
+                            cpus[k][n].append(cpu)
                             a = answer(n, out)
                             if a is not None:
                                 answers[k].setdefault(n, []).append(a)
@@ -110,7 +118,9 @@ def main() -> int:
     rows, ok = [], True
     for n in names:
         b, a = med["before"][n], med["after"][n]
-        row: dict[str, Any] = {"case": n, "before_s": b, "after_s": a, "ratio": a / b}
+        cb, ca = (statistics.median(cpus[k][n]) for k in ("before", "after"))
+        row: dict[str, Any] = {"case": n, "before_s": b, "after_s": a, "ratio": a / b,
+                               "cpu_before_s": cb, "cpu_after_s": ca, "cpu_ratio": ca / cb}
         if n in TARGETS:
             row["target"] = TARGETS[n]
             row["met"] = a / b <= TARGETS[n]
@@ -133,10 +143,10 @@ def main() -> int:
         ok &= row.get("met", True) and row.get("same_answer", True)
         rows.append(row)
         extra = f", target {row['target']:.3g}: {'met' if row['met'] else 'NOT met'}" if "target" in row else ""
-        print(f"{n:22s} before {b:7.3f} s  after {a:7.3f} s  ratio {a / b:5.3f}{extra}"
+        print(f"{n:22s} before {b:7.3f} s  after {a:7.3f} s  ratio {a / b:5.3f} (CPU {ca / cb:5.3f}){extra}"
               + (f"  same answer: {row['same_answer']}" if "same_answer" in row else ""))
     res = {"machine": machine(), "before": args.before, "after": rev + ("+dirty" if dirty else ""), "runs": args.runs,
-           "load_average": os.getloadavg(), "rows": rows}
+           "load_average_start": load0, "load_average": os.getloadavg(), "rows": rows}
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0 if ok else 1
