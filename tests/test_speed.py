@@ -184,3 +184,14 @@ def test_ideal_model_commands_import_no_scipy():
             "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_gauss_legendre_nodes_are_numpys_and_shared_read_only():
+    from sea_tune.analysis.metrics import gauss_legendre
+
+    x, w = gauss_legendre(16)
+    x0, w0 = np.polynomial.legendre.leggauss(16)
+    assert np.array_equal(x, x0) and np.array_equal(w, w0)
+    assert gauss_legendre(16)[0] is x
+    with pytest.raises(ValueError):
+        x[0] = 0.0
