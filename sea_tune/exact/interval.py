@@ -40,7 +40,8 @@ import math
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -77,6 +78,19 @@ class Expansion:
 
     coeffs: Sequence[Any]
     tail: Any
+    #: computes ``tail`` on first use instead (see :attr:`bound`): a proof that fails on the polynomial part
+    #: alone never needs it, and it is the costlier half of an expansion (a ball evaluation)
+    lazy_tail: Callable[[], Any] | None = field(default=None, compare=False, repr=False)
+
+    @cached_property
+    def bound(self) -> Any:
+        """``tail``, or what ``lazy_tail`` gives (None where it cannot be bounded: a ball division by 0)."""
+        if self.lazy_tail is None:
+            return self.tail
+        try:
+            return self.lazy_tail()
+        except (ValueError, ZeroDivisionError):
+            return None
 
 
 #: ``expand(c, a, b)`` -> Expansion of F at the real point c, its remainder bounded for x in [a, b].
@@ -268,7 +282,15 @@ def _prove_centred(search: _Search, a: float, b: float, m: Any) -> bool | Interv
         search.best = [float(g0.mid()), c]
     if g0 < m:
         return IntervalVerdict(False, float(g0.mid()), c, c, search.evals)
-    return bool(_lower_bound(e, r) >= m)
+    part = _polynomial_bound(e, r)
+    if not part >= m:
+        # the crude bound of the polynomial's high terms fails more often than the polynomial does: bound it
+        # on pieces of the interval (re-centred, no new expansion); the remainder only lowers the bound, so
+        # it is computed only when the polynomial alone reaches m
+        part = _split_polynomial_bound(e, r, m)
+        if part is None:
+            return False
+    return bool(part - _remainder(e, r) >= m)
 
 
 def _safe(expand: Expand, c: float, a: float, b: float) -> Expansion | None:
@@ -286,22 +308,60 @@ def _remainder(e: Expansion, t: float) -> Any:
     """The bound ``B |t|^(K+1)`` of the Taylor remainder, or infinity."""
     import flint
 
-    if e.tail is None or not e.tail.is_finite():
+    tail = e.bound
+    if tail is None or not tail.is_finite():
         return flint.arb("inf")
-    return e.tail * flint.arb(t) ** len(e.coeffs)
+    return tail * flint.arb(t) ** len(e.coeffs)
 
 
-def _lower_bound(e: Expansion, r: float) -> Any:
-    """A rigorous lower bound of ``Re F(c + t)`` for ``|t| <= r``."""
+def _polynomial_bound(e: Expansion, r: float) -> Any:
+    """A rigorous lower bound of the Taylor polynomial ``sum Re F_k t^k`` for ``|t| <= r`` (no remainder)."""
     import flint
 
-    a = [x.real for x in e.coeffs]
-    rr = flint.arb(r)
+    return _poly_lower([x.real for x in e.coeffs], flint.arb(r))
+
+
+#: levels a failed interval's Taylor polynomial is halved (re-centred on each piece, 2**depth pieces at most)
+#: before the interval itself is bisected with new expansions, which cost about 30 times as much as a piece
+POLY_SPLIT_DEPTH = 4
+
+
+def _split_polynomial_bound(e: Expansion, r: float, m: Any) -> Any:
+    """A rigorous lower bound (an exact arb point) of the Taylor polynomial of ``e`` on ``|t| <= r`` from its
+    pieces, each bounded as :func:`_polynomial_bound` about its own centre; None if some piece cannot reach ``m``
+    within :data:`POLY_SPLIT_DEPTH` halvings (or the polynomial is below ``m`` at a piece's centre)."""
+    import flint
+
+    poly = flint.arb_poly([x.real for x in e.coeffs])
+    low = None
+    stack = [(flint.arb(0), flint.arb(r), 0)]  # (centre, radius, depth): halving is exact in binary
+    while stack:
+        u, rho, depth = stack.pop()
+        q = poly(flint.arb_poly([u, 1])).coeffs()  # p(u + v), a polynomial in v
+        if not q:
+            q = [flint.arb(0)]
+        bound = _poly_lower(q, rho)
+        if bound >= m:
+            lb = bound.lower()
+            low = lb if low is None or lb < low else low
+        elif depth < POLY_SPLIT_DEPTH and not q[0] < m:
+            h = rho / 2
+            stack += [(u + h, h, depth + 1), (u - h, h, depth + 1)]
+        else:
+            return None
+    return low
+
+
+def _poly_lower(a: Sequence[Any], rr: Any) -> Any:
+    """A rigorous lower bound of ``sum a_k t^k`` (real arb coefficients) for ``|t| <= rr``: the quadratic part
+    exactly (:func:`_quad_min`), the rest by absolute values."""
+    import flint
+
     tail = flint.arb(0)
     for k in range(3, len(a)):
         tail = tail + abs(a[k]) * rr**k
     quad = _quad_min(a[0], a[1] if len(a) > 1 else flint.arb(0), a[2] if len(a) > 2 else flint.arb(0), rr)
-    return quad - tail - _remainder(e, r)
+    return quad - tail
 
 
 def _quad_min(a0: Any, a1: Any, a2: Any, r: Any) -> Any:
