@@ -105,7 +105,8 @@ def test_solve_json_and_out(tmp_path):
     out.write_text("an earlier result\n")
     os.chmod(out, 0o644)
     # under umask 077 a new file would be 0600: the existing file's 0644 must survive the rewrite
-    r = run("solve", "--controller", "pd-dob", "--json", "--out", str(out), cwd=tmp_path, umask=0o077)
+    # the nominal design (--robustness 0): this is about the file, not the design; the robust default is test_solve_default_summary_and_exit_0's
+    r = run("solve", "--controller", "pd-dob", "--robustness", "0", "--json", "--out", str(out), cwd=tmp_path, umask=0o077)
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert json.loads(out.read_text()) == doc

@@ -84,7 +84,11 @@ def test_implementation_model_paper_tunings_are_outside_the_fronts_spec(implemen
 
 
 def test_implementation_model_front(pool):
-    """On the default problem's implementation model: certified, non-dominated, the paper's pd-dob behind it."""
+    """On the default problem's implementation model: certified, non-dominated, the paper's pd-dob behind it.
+
+    The robust default's front (every point certified in the 18 scenarios) is the acceptance tier's
+    test_implementation_model_fronts_are_certified_and_nondominated; here the reference's own alpha limit.
+    """
     fr = front(_problem("implementation"), ["pd-dob"], points=2, executor=pool, front_spec=FrontSpec(chains=1, repair_rounds=0))
     assert fr.model == "implementation"
     curve = fr["pd-dob"]

@@ -80,9 +80,20 @@ def _reference_is_feasible(name: str, controller: str) -> None:
     except PhysicalLimitError as exc:
         assert "Hz" in str(exc)  # a physical reason, with figures
         return
-    checks = verification(r).check_all(r, r.reference_gains)[0]
-    failed = [(c.name, c.slack) for c in checks if not c.ok]
+    checks, stable = verification(r).check_all(r, r.reference_gains)
+    failed = [(c.name, c.slack) for c in checks if not c.ok] + ([] if stable else [("stability", None)])
+    if (name, controller) in NOT_ROBUST_REFERENCES:
+        if not failed:
+            pytest.fail("the reference is robust now: drop it from NOT_ROBUST_REFERENCES")
+        pytest.xfail(NOT_ROBUST_REFERENCES[(name, controller)])
     assert not failed, f"{name} {controller}: the reference ({r.reference_source}) misses {failed}"
+
+
+#: references the robust default box breaks (a known limit, said in the README): the tuner still finds a robust design
+NOT_ROBUST_REFERENCES = {
+    ("finger_haptic", "cpid"): "the derived cascaded PID (inner PI at 8 x 11.3 Hz) is unstable at delay 2 with -10 % inertia",
+    ("kong_compact_rotary", "cpid"): "the derived cascaded PID (inner PI at 4 x 19.5 Hz) is unstable at delay 2 with -10 % inertia, +10 % stiffness",
+}
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
