@@ -47,6 +47,8 @@ ACCEPTANCE = (
     # controllers (fast: the box, the float32 and margin checks, robustness 0 against the record)
     "tests/test_robust_default.py::test_the_default_cpid_passes_the_robustness_study",
     "tests/test_robust_default.py::test_the_reference_is_a_feasible_point_of_the_robust_spec",
+    # the slowest zoo reference in 18 scenarios, 26 s (fast: the other eleven of its three actuators)
+    "tests/test_zoo.py::test_reference_is_feasible_for_the_default_spec[valkyrie_rotary-pd-dob]",
     # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
     "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,

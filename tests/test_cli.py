@@ -122,13 +122,13 @@ def test_solve_infeasible_exit_1_with_conflict_in_words(tmp_path):
     out = tmp_path / "res.json"
     earlier = b'{"status": "optimal", "note": "an earlier good result"}\n'
     out.write_bytes(earlier)
-    r = run("solve", "--controller", "fsft", "--bandwidth-hz", "300", "--out", str(out), cwd=tmp_path)
+    r = run("solve", "--controller", "fsft", "--bandwidth-hz", "300", "--robustness", "0", "--out", str(out), cwd=tmp_path)
     assert r.returncode == 1
     assert "status infeasible" in r.stdout and "conflict" in r.stdout
     assert out.read_bytes() == earlier
     assert r.stderr.strip() == (f"sea-tune solve: {out} not written: status infeasible, and --out writes only a "
                                 "certified (optimal) result; --out-always writes any")
-    r = run("solve", "--controller", "fsft", "--bandwidth-hz", "300", "--out", str(out), "--out-always", cwd=tmp_path)
+    r = run("solve", "--controller", "fsft", "--bandwidth-hz", "300", "--robustness", "0", "--out", str(out), "--out-always", cwd=tmp_path)
     assert r.returncode == 1 and r.stderr == ""
     assert json.loads(out.read_text())["status"] == "infeasible"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res.json"]

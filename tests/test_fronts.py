@@ -86,24 +86,22 @@ def test_implementation_model_paper_tunings_are_outside_the_fronts_spec(implemen
 def test_implementation_model_front(pool):
     """On the default problem's implementation model: certified, non-dominated, the paper's pd-dob behind it.
 
-    The robust default's front (every point certified in the 18 scenarios) is the acceptance tier's
-    test_implementation_model_fronts_are_certified_and_nondominated; here the reference's own alpha limit.
+    The nominal design (``tune.robustness = 0``); the robust default's front (every point certified in the 18
+    scenarios) is the acceptance tier's test_implementation_model_fronts_are_certified_and_nondominated.
     """
-    fr = front(_problem("implementation"), ["pd-dob"], points=2, executor=pool, front_spec=FrontSpec(chains=1, repair_rounds=0))
+    p = _problem("implementation")
+    nominal = replace(p, extra={**p.extra, "tune": {**p.extra.get("tune", {}), "robustness": 0.0}})
+    fr = front(nominal, ["pd-dob"], points=2, executor=pool, front_spec=FrontSpec(chains=1, repair_rounds=0))
     assert fr.model == "implementation"
     curve = fr["pd-dob"]
     assert all(p.certified and not p.dominated for p in curve.points), [p.message for p in curve.points]
     assert all(p.result.implementation is not None and p.result.certificate.band_hz[1] > 0 for p in curve.points)
     assert curve.points[0].x < curve.points[1].x and curve.points[0].y > curve.points[1].y  # quieter costs impedance
     # the tuner's reference (the paper's rule retargeted to 30 Hz on the sampled loop, alpha passive in every
-    # scenario of the robust box, backed off by ROBUST_ALPHA_BACKOFF) is the loud end of the front, to that
-    # back-off: the front's end may take the last 0.1 % of alpha, and is then no worse than the reference
-    from sea_tune.design.reference import ROBUST_ALPHA_BACKOFF
-
+    # scenario) is the loud end of the front, to the tuner's accuracy (its alpha backs off the exact limit)
     ref = next(r for r in curve.references if "reference" in r.label)
     end = curve.points[-1]
-    assert end.x == pytest.approx(ref.metrics["noise_rms"], rel=2 * ROBUST_ALPHA_BACKOFF)
-    assert end.y <= ref.metrics["impedance_db"] + 1e-4
+    assert end.x == pytest.approx(ref.metrics["noise_rms"], rel=1e-6) and end.y == pytest.approx(ref.metrics["impedance_db"], abs=1e-4)
     # the paper's analytic tuning itself lies ahead of the front, and outside its spec: on the sampled loop
     # its bandwidth is not the 30 Hz target (58 Hz), so it is not a design the front could contain
     analytic = next(r for r in curve.references if "analytic" in r.label)
