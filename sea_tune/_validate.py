@@ -46,6 +46,8 @@ LIMITS: dict[str, Limit] = {
     "torque_asd": Limit(1e-12, 1e6, "N m", "noise-torque ASD"),
     "torque_rms": Limit(1e-12, 1e6, "N m", "noise-torque RMS"),
     "peak_db": Limit(0.0, 200.0, "dB", "resonance peak"),
+    "overshoot_pct": Limit(1e-6, 1000.0, "%", "step overshoot"),
+    "step_time_ms": Limit(1e-3, 1e6, "ms", "step-response time"),
     "weight": Limit(0.0, 1e6, "", "weight"),
     "tracking_error": Limit(1e-9, 1e6, "", "tracking error |1 - H|"),
     "rtol": Limit(0.0, 0.5, "", "relative tolerance"),

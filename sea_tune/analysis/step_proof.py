@@ -45,7 +45,7 @@ from .._io import json_safe
 from .step import MAX_KNOTS, StepSystem, check_settling_band
 from .step_systems import StepParts
 
-__all__ = ["StepProof", "prove_step"]
+__all__ = ["StepProof", "prove_level", "prove_step"]
 
 #: sub-grid cells per knot interval, and the finer sub-grid of the intervals that need it
 CELLS, FINE_CELLS = 64, 1024
@@ -268,6 +268,37 @@ def prove_step(loop: Any, overshoot_pct: float, settling_time_ms: float | None =
         if not ex.q < 1.0:
             return _refused(bound, ts, band, sys, f"not certified: no contracting norm found (q = {ex.q:.6g} >= 1)")
         return _prove(loop, sys, ex, bound, ts, band)
+    finally:
+        flint.ctx.prec = prec
+
+
+def prove_level(loop: Any, t_s: float) -> tuple[float, float, float, float] | None:
+    """Proved enclosures of the step response at one time and of its final value: ``(y_lo, y_hi, yss_lo, yss_hi)``.
+
+    The recursion ``X_{k+1} = M X_k + v`` from rest is run in ball arithmetic
+    (the exact law and plant of ``loop.step_parts``, ``exp`` by ``arb_mat.exp``)
+    up to the knot before ``t_s`` (s), and the torque there is ``c(s) X_k + d(s)``.
+    None for an unstable loop (no final value).
+    """
+    import flint
+
+    if not loop.stable:
+        return None
+    sys = loop.step_system
+    prec = flint.ctx.prec
+    flint.ctx.prec = PREC
+    try:
+        ex = _exact_side(loop.step_parts, sys)
+        h = float(ex.parts.h)
+        k = int(math.floor(t_s / h + 1e-9))
+        x = flint.arb_mat(ex.M.nrows(), 1)
+        for _ in range(k):
+            x = ex.M * x + ex.v
+        c, d = _coefficients(ex, ex.F, ex.g, max(0.0, math.nextafter(t_s - k * h, 0.0)))  # at or before t_s
+        y = (c * x)[0, 0] + d
+        lo = lambda b: math.nextafter(float(b.lower()), -math.inf)  # noqa: E731  float() rounds to nearest: step out
+        hi = lambda b: math.nextafter(float(b.upper()), math.inf)  # noqa: E731
+        return lo(y), hi(y), lo(ex.yss), hi(ex.yss)
     finally:
         flint.ctx.prec = prec
 

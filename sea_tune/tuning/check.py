@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,13 +22,16 @@ class Check:
 
     ``slack`` is the normalised distance to the bound (>= 0 when met; for a
     passivity constraint the minimum of ``cos(phase Z)``); ``violations`` are
-    frequencies (Hz) where it is violated, for the next round of the grid.
+    frequencies (Hz) where it is violated, for the next round of the grid
+    (times in s for a step-response target); ``proof`` the figures of a step
+    target's proof (:meth:`~sea_tune.analysis.step_proof.StepProof.to_dict`), for the result.
     """
 
     name: str
     ok: bool
     slack: float
     violations: tuple[float, ...]
+    proof: Mapping[str, Any] | None = None
 
 
 def verify_integral(con: Constraint, r: Resolved, gains: Gains, loop: Any = None) -> Check:

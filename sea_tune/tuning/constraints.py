@@ -41,12 +41,20 @@ class ConstraintKind(Enum):
     PASSIVITY = "passivity"
     #: Re Z >= margin on the margin band
     PASSIVITY_MARGIN = "passivity_margin"
+    #: the torque step's response y(t) <= c y_ss at the constraint's times (c = 1 + overshoot/100)
+    STEP_OVERSHOOT = "overshoot"
+    #: |y(t) - y_ss| <= c y_ss at the constraint's times, all from the settling time on (c = the settling band)
+    STEP_SETTLING = "settling_time"
+    #: y(t) >= c y_ss at the rise time (c = 0.9: 90 % of the final value by then)
+    STEP_RISE = "rise_time"
 
 
 #: the three parts of the bandwidth target (reported together as "bandwidth")
 BANDWIDTH_KINDS = frozenset({ConstraintKind.BANDWIDTH_EQ, ConstraintKind.BANDWIDTH_LOW, ConstraintKind.BANDWIDTH_HIGH})
 #: stability-type requirements: on Re Z, normalised by |Z|, in every scenario
 PASSIVITY_KINDS = frozenset({ConstraintKind.PASSIVITY, ConstraintKind.PASSIVITY_MARGIN})
+#: the step-response requirements: on the time grid ``times_s``, not on a frequency band (nominal model only)
+STEP_KINDS = frozenset({ConstraintKind.STEP_OVERSHOOT, ConstraintKind.STEP_SETTLING, ConstraintKind.STEP_RISE})
 
 
 def x_polys(cl: ClosedLoopPolys, sensors: tuple[str, ...]) -> dict[str, Poly]:
@@ -136,6 +144,9 @@ class Constraint:
         :func:`sampled_quantities` instead.
     sensor : str, optional
         The sensor of a :attr:`ConstraintKind.NOISE` constraint.
+    times_s : tuple of float, optional
+        The initial time grid (s) of a step-response constraint (:data:`STEP_KINDS`);
+        its band fields are then unused (0).
     """
 
     kind: ConstraintKind
@@ -149,6 +160,13 @@ class Constraint:
     extra_a: tuple[Any, ...] | str | None = None
     extra_b: tuple[Any, ...] | str | None = None
     sensor: str | None = None
+    times_s: tuple[float, ...] | None = None
+
+    @property
+    def timed(self) -> bool:
+        """A step-response constraint: rows at times (s) of the step response, cut in time, proved by
+        :func:`~sea_tune.analysis.step_proof.prove_step`."""
+        return self.kind in STEP_KINDS
 
     @property
     def name(self) -> str:

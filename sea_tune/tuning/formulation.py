@@ -37,6 +37,7 @@ from ..units import TWO_PI
 from .constraints import Constraint, ConstraintKind, x_polys
 from .scenarios import PASSIVITY_FRACTION, STABILITY_DELTA, Scenario, robustness_of, scenarios_of
 from .spec import ALPHA_KEYS, TuneSpec, check_free, default_bounds
+from .step_targets import step_constraints
 from .tolerances import TOLERANCES
 
 REF_RTOL = TOLERANCES.reference
@@ -272,9 +273,14 @@ def _delay_margin(ps: _Posing) -> list[Constraint]:
     return []
 
 
+def _step(ps: _Posing) -> list[Constraint]:
+    """The step-response targets on the nominal sampled loop, their time grids from the reference's step (:mod:`.step_targets`)."""
+    return step_constraints(ps.spec, ps.problem, ps.ref_cl, ps.sampled)
+
+
 #: every requirement's builder, in the order of the constraints (and of their input errors)
 CONSTRAINT_BUILDERS: tuple[Callable[[_Posing], list[Constraint]], ...] = (
-    _bandwidth, _resonance_peak, _noise_budgets, _noise_rms, _tracking, _passivity, _passivity_margin, _delay_margin,
+    _bandwidth, _resonance_peak, _noise_budgets, _noise_rms, _tracking, _passivity, _passivity_margin, _delay_margin, _step,
 )
 
 
@@ -413,9 +419,13 @@ def _reference_noise(ps: _Posing, s: str, pen_hz: np.ndarray, pen_w: np.ndarray)
 
 def initial_grids(r: Resolved, opts: RunOptions | None = None) -> dict[str, np.ndarray]:
     """Each banded constraint's grid: the common grid inside its band, plus the band's ends (and, with
-    ``opts``, its warm cuts inside the band; None gives the plain grids)."""
+    ``opts``, its warm cuts inside the band; None gives the plain grids); a step target's, its times (s)."""
     out = {}
     for c in r.constraints:
+        if c.timed:  # a step target's grid is in time (s): its initial times and its warm cuts
+            cuts = opts.warm_cuts.get(c.name, []) if opts is not None else []
+            out[c.name] = np.unique(np.concatenate([np.asarray(c.times_s, float), np.asarray(cuts, float)]))
+            continue
         if c.point or c.integral:
             continue
         g = r.grid_hz[(r.grid_hz >= c.lo_hz) & (r.grid_hz <= c.hi_hz)]

@@ -72,19 +72,24 @@ CUT_SPREAD = 0.005
 
 
 def refine_grids(r: Resolved, grids: dict[str, np.ndarray], checks: list[Check]) -> list[Check]:
-    """Add each failed check's violating frequencies, with neighbours, to its grid (cutting planes).
+    """Add each failed check's violating frequencies, with neighbours, to its grid (cutting planes); a step
+    target's violating times (s) to its time grid.
 
     Returns the checks that added points, carrying the points added (inside
     the constraint's band); point constraints have no grid.
     """
     bands = {c.name: (c.lo_hz, c.hi_hz) for c in r.constraints}
+    timed = {c.name for c in r.constraints if c.timed}
     refined = []
     for c in checks:
         if c.ok or not c.violations or c.name not in grids:
             continue
         lo, hi = bands[c.name]
-        pts = np.array([f * (1 + k * CUT_SPREAD) for f in c.violations for k in (-1, 0, 1)])
-        pts = np.unique(pts[(pts > lo) & (pts <= hi)])
+        if c.name in timed:  # a step target's cuts are times (s), the violations themselves (verify_step picks them)
+            pts = np.unique(np.asarray(c.violations, float))
+        else:
+            pts = np.array([f * (1 + k * CUT_SPREAD) for f in c.violations for k in (-1, 0, 1)])
+            pts = np.unique(pts[(pts > lo) & (pts <= hi)])
         new = np.setdiff1d(pts, grids[c.name])
         if new.size == 0:
             continue

@@ -345,7 +345,10 @@ def _stability_words(scen: list[dict[str, Any]]) -> str:
 
 
 def _check_dict(c: Check, words: Mapping[str, str]) -> dict[str, Any]:
-    return {"name": c.name, "requirement": words.get(c.name, CHECK_WORDS.get(c.name, c.name)), "ok": c.ok, "slack": c.slack}
+    d = {"name": c.name, "requirement": words.get(c.name, CHECK_WORDS.get(c.name, c.name)), "ok": c.ok, "slack": c.slack}
+    if c.proof is not None:  # a step target's proof: its figures (StepProof.to_dict)
+        d["step_proof"] = dict(c.proof)
+    return d
 
 
 def _clean(info: dict[str, Any]) -> dict[str, Any]:

@@ -173,6 +173,20 @@ class TuneSpec:
         ``tune.scenarios``, which then say what to survive); 0 is today's
         nominal design (the problem's delay and one more sample only). The
         ideal model takes 0 only.
+    overshoot_pct : float, optional
+        Upper bound of the torque step's overshoot, % of its final value
+        (implementation model). Posed in the NLP on the sampled loop's step
+        response (:mod:`sea_tune.tuning.backends.ipopt.step_terms`) and proved
+        by :func:`~sea_tune.analysis.step_proof.prove_step`; nominal model only.
+    settling_time_ms : float, optional
+        Upper bound of the step's settling time, ms: ``|y - y_ss| <=
+        settling_band y_ss`` from this time on (proved, like the overshoot).
+    rise_time_ms : float, optional
+        Upper bound of the step's rise time, ms, posed as reaching 90 % of the
+        final value by then (which bounds the 10-90 % rise time; proved in
+        ball arithmetic at that time).
+    settling_band : float
+        The band of ``settling_time_ms``, a fraction of the final value in (0, 1).
     """
 
     free: tuple[str, ...] | None = None
@@ -200,6 +214,10 @@ class TuneSpec:
     delay_margin_ms: float | None = None
     budgets: str = "reference"
     robustness: float | None = None
+    overshoot_pct: float | None = None
+    settling_time_ms: float | None = None
+    rise_time_ms: float | None = None
+    settling_band: float = 0.02
 
     def __post_init__(self) -> None:
         # each group checks and normalises its fields in place (a frozen dataclass: object.__setattr__)
@@ -208,6 +226,7 @@ class TuneSpec:
         self._check_noise()
         self._check_bands()
         self._check_search()
+        self._check_step()
 
     def _check_gains(self) -> None:
         """``free`` and ``bounds``."""
@@ -294,6 +313,20 @@ class TuneSpec:
                 raise ParameterError("give tune.robustness or tune.scenarios, not both: robustness is the box of plant errors "
                                      "(its corners are the scenarios); set tune.robustness = 0 to keep your own tune.scenarios")
             object.__setattr__(self, "robustness", rob)
+
+    def _check_step(self) -> None:
+        """The step-response targets: finite positive bounds, and the settling band in (0, 1)."""
+        if self.overshoot_pct is not None:
+            object.__setattr__(self, "overshoot_pct", v.positive("tune.overshoot_pct", self.overshoot_pct,
+                                                                 "(an upper bound in % of the final value, e.g. 5)", limit="overshoot_pct"))
+        for name in ("settling_time_ms", "rise_time_ms"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, v.positive(f"tune.{name}", getattr(self, name), "(an upper bound in ms)",
+                                                          limit="step_time_ms"))
+        band = v.real("tune.settling_band", self.settling_band)
+        if not 0.0 < band < 1.0:
+            raise ParameterError(f"tune.settling_band is a fraction of the final value in (0, 1), e.g. 0.02 for 2 %, got {self.settling_band!r}")
+        object.__setattr__(self, "settling_band", band)
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str = "[tune]") -> TuneSpec:

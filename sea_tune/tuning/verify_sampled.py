@@ -26,6 +26,7 @@ from .check import Check, Verification, verify_integral
 from .constraints import Constraint, sampled_quantities
 from .formulation import Resolved
 from .robust import float32_check, stability_margin_check
+from .verify_step import step_check
 
 #: proofs that need more than this many expansions count as not met (reported, never guessed)
 PROOF_BUDGET = 3000
@@ -41,11 +42,13 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     loops = [SampledLoop(r.controller, sc.problem, gains) for sc in r.scenarios]
     stable = all(lp.stable for lp in loops)
     ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
-    cons = [c for c in r.constraints if not c.equality and not c.integral]
+    cons = [c for c in r.constraints if not c.equality and not c.integral and not c.timed]
     targets = {c.name: (loops if c.every_scenario else loops[:1]) for c in cons}
     screens = {c.name: [_screen(c, lp, ref) for lp in targets[c.name]] for c in cons}
     checks = [_merge(c.name, screens[c.name]) for c in cons]
     checks += [verify_integral(c, r, gains, loops[0]) for c in r.constraints if c.integral]
+    steps = {c.name: c for c in r.constraints if c.timed}  # on the nominal loop; screened here, proved below
+    checks += [step_check(c, r, loops[0], prove=False) for c in steps.values()]
     if r.spec.delay_margin_ms is not None:
         checks.append(_delay_margin(r, loops[0]))
     if r.stability_delta > 0 and stable:
@@ -58,7 +61,8 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
         out.append(_merge(c.name, proofs))
     if r.float32 and all(c.ok for c in out):  # the gains the firmware holds, proved again (only for an answer)
         checks.append(float32_check(r, gains))
-    return out + checks[len(cons):], stable
+    rest = [step_check(steps[c.name], r, loops[0]) if c.name in steps else c for c in checks[len(cons):]]
+    return out + rest, stable
 
 
 def _merge(name: str, results: list[Check]) -> Check:

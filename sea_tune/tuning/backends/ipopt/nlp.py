@@ -29,6 +29,7 @@ from ...formulation import Resolved, by_model
 from ...tolerances import TOLERANCES
 from .sampled_terms import SampledTerms
 from .settings import DEFAULT_SETTINGS, IpoptSettings
+from .step_terms import step_row
 from .terms import PolyTerms, Terms
 
 #: IPOPT's return_status -> sea_tune status
@@ -184,6 +185,9 @@ ROW_BUILDERS: dict[ConstraintKind, Callable[..., Row]] = {
     ConstraintKind.TRACKING: _ratio_row,
     ConstraintKind.PASSIVITY: _passivity_row,
     ConstraintKind.PASSIVITY_MARGIN: _passivity_row,
+    ConstraintKind.STEP_OVERSHOOT: step_row,  # on a time grid, built into the graph (a cut rebuilds the NLP)
+    ConstraintKind.STEP_SETTLING: step_row,
+    ConstraintKind.STEP_RISE: step_row,
 }
 
 

@@ -1,0 +1,101 @@
+"""The step-response targets of a spec as constraints on time grids: overshoot, settling time and rise time.
+
+Each is a :class:`~sea_tune.tuning.constraints.Constraint` of
+:data:`~sea_tune.tuning.constraints.STEP_KINDS` whose grid is a set of times
+(s) of the torque's response to a unit step of ``tau_d`` on the nominal
+sampled loop (posed in the NLP by :mod:`sea_tune.tuning.backends.ipopt.step_terms`,
+proved by :mod:`sea_tune.tuning.verify_step`).
+
+**The horizon.** The overshoot's grid holds every sample up to the
+reference design's 2 % settling time or :data:`HORIZON_PEAKS` times its
+peak time, whichever comes first (at most :data:`MAX_KNOTS` samples), and
+:data:`SUBGRID` points inside each sampling interval up to :data:`SUB_PEAKS`
+peak times, where the response moves fast enough for its inter-sample
+maximum to matter. (Every sample to the settling time was tried first: on
+the default cascaded PID that is 1230 samples, and IPOPT's iterations cost
+five times as much for no better answer.) What lies
+beyond the grid is the proof's (its tail bound from the loop's contraction),
+and where the proof finds a violation the violating times join the grid (the
+cutting planes, in time).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..model.problem import Problem
+from .constraints import Constraint, ConstraintKind
+from .spec import TuneSpec
+
+#: the longest grid the NLP poses, samples (the recursion is this deep)
+MAX_KNOTS = 1500
+#: the samples reach at most this many of the reference's peak times (or its settling time, if sooner)
+HORIZON_PEAKS = 10.0
+#: the sub-grid reaches this many of the reference's peak times
+SUB_PEAKS = 4.0
+#: points inside each sampling interval of the sub-grid
+SUBGRID = 4
+#: the rise-time target: the response reaches this fraction of its final value by then
+RISE_LEVEL = 0.9
+
+
+def _need_implementation(spec: TuneSpec, sampled: bool) -> None:
+    asked = [n for n in ("overshoot_pct", "settling_time_ms", "rise_time_ms") if getattr(spec, n) is not None]
+    if asked and not sampled:
+        raise ParameterError(f"tune.{asked[0]} is posed and proved on the sampled loop only: add an [implementation] "
+                             "table, or drop --ideal")
+
+
+def _dead_time_ms(problem: Problem) -> float:
+    """Until the first held command reaches the plant the torque is 0: no target can be met before it, ms."""
+    impl = problem.implementation
+    return 1e3 * impl.period_s * (impl.delay_samples + 1)
+
+
+def _check_reachable(spec: TuneSpec, problem: Problem) -> None:
+    dead = _dead_time_ms(problem)
+    longest = 1e3 * MAX_KNOTS * problem.implementation.period_s
+    for name in ("settling_time_ms", "rise_time_ms"):
+        t = getattr(spec, name)
+        if t is not None and t <= dead:
+            raise ParameterError(f"tune.{name} = {t:g} ms is unreachable: the torque cannot respond before "
+                                 f"{dead:g} ms (the delay and one sample); give a longer time")
+        if t is not None and t > longest:
+            raise ParameterError(f"tune.{name} = {t:g} ms is beyond the longest step response the tuner poses "
+                                 f"({longest:g} ms, {MAX_KNOTS} samples); give a shorter time")
+
+
+def step_constraints(spec: TuneSpec, problem: Problem, ref_loop: Any, sampled: bool) -> list[Constraint]:
+    """The spec's step targets as constraints, their time grids chosen from the reference loop ``ref_loop``."""
+    _need_implementation(spec, sampled)
+    if spec.overshoot_pct is None and spec.settling_time_ms is None and spec.rise_time_ms is None:
+        return []
+    _check_reachable(spec, problem)
+    T = problem.implementation.period_s
+    info = ref_loop.step_info(spec.settling_band)
+    peak_s = 1e-3 * info.peak_time_ms if math.isfinite(info.peak_time_ms) else 50 * T
+    settle_s = 1e-3 * info.settling_time_ms if math.isfinite(info.settling_time_ms) else MAX_KNOTS * T
+    n_all = int(min(math.ceil(settle_s / T), math.ceil(HORIZON_PEAKS * peak_s / T), MAX_KNOTS))
+    n_sub = int(min(math.ceil(SUB_PEAKS * peak_s / T), n_all))
+    out = []
+    if spec.overshoot_pct is not None:
+        samples = T * np.arange(1, n_all + 1)
+        inner = T * (np.arange(n_sub)[:, None] + np.arange(1, SUBGRID + 1)[None, :] / (SUBGRID + 1)).ravel()
+        times = tuple(float(t) for t in np.unique(np.concatenate([samples, inner])))
+        out.append(Constraint(ConstraintKind.STEP_OVERSHOOT, f"torque step overshoot <= {spec.overshoot_pct:g} % (proved, nominal loop)",
+                              "", "", 1.0 + spec.overshoot_pct / 100.0, "<=", 0.0, 0.0, times_s=times))
+    if spec.settling_time_ms is not None:
+        k0 = math.ceil(1e-3 * spec.settling_time_ms / T - 1e-9)
+        k1 = min(max(n_all, 2 * k0), MAX_KNOTS)
+        times = tuple(float(t) for t in T * np.arange(k0, max(k1, k0) + 1))
+        words = f"torque step within {100 * spec.settling_band:g} % of its final value from {spec.settling_time_ms:g} ms on (proved)"
+        out.append(Constraint(ConstraintKind.STEP_SETTLING, words, "", "", spec.settling_band, "<=", 0.0, 0.0, times_s=times))
+    if spec.rise_time_ms is not None:
+        words = f"torque step at {100 * RISE_LEVEL:g} % of its final value by {spec.rise_time_ms:g} ms (proved)"
+        out.append(Constraint(ConstraintKind.STEP_RISE, words, "", "", RISE_LEVEL, ">=", 0.0, 0.0,
+                              times_s=(1e-3 * spec.rise_time_ms,)))
+    return out
