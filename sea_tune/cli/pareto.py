@@ -15,7 +15,7 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
                    help="controller to draw (repeat for several: --controller cpid --controller pd-dob)")
     a.add_argument("--x", metavar="METRIC", default="noise_rms",
                    help="x metric (default noise_rms): impedance_db, noise_rms, noise_asd_peak:SENSOR, bandwidth_hz, "
-                        "peak_db, tracking_error, delay_margin_ms")
+                        "peak_db, tracking_error, delay_margin_ms, overshoot_pct, settling_time_ms")
     a.add_argument("--y", metavar="METRIC", default="impedance_db", help="y metric (default impedance_db, the tuner's objective)")
     a.add_argument("--points", metavar="N", type=int, default=20, help="points per controller (default 20, at least 2)")
     a.add_argument("--method", choices=("epsilon", "weighted"), default="epsilon",

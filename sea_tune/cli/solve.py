@@ -20,6 +20,9 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
     so.add_argument("--robustness", metavar="E", type=float,
                     help="relative model error the design must survive, 0.1 is +-10 %% inertia, damping and stiffness "
                          "(overrides tune.robustness; default 0.1 on the implementation model; 0: the nominal design)")
+    so.add_argument("--overshoot-pct", metavar="P", type=float,
+                    help="bound the torque step's overshoot to P %% of its final value, proved on the sampled loop "
+                         "(overrides tune.overshoot_pct)")
     so.add_argument("--ideal", action="store_true",
                     help="tune on the ideal continuous model of the paper's Section 3 (ignore the problem's [implementation] table)")
     so.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -59,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         from ..tuning.scenarios import robustness_of
 
         robustness_of(prob, spec)  # a robustness the model cannot take is refused before any work
+    if args.overshoot_pct is not None:
+        spec = replace(spec, overshoot_pct=args.overshoot_pct)  # TuneSpec checks it: finite, positive, within its limit
     if args.bandwidth_hz is not None:
         if not (math.isfinite(args.bandwidth_hz) and args.bandwidth_hz > 0):
             raise SeaTuneError(f"--bandwidth-hz must be a positive number of Hz, got {args.bandwidth_hz!r}")

@@ -14,9 +14,10 @@ name                       unit       better  what
 ``tracking_error``         1          lower   max |1 - H| from 0 to the spec's tracking band
 ``delay_margin_ms``        ms         higher  extra delay before instability (the
                                               implementation model's tuner can bound it)
-``overshoot_pct``          %          lower   the torque step's overshoot (every point's; not
-                                              yet an axis: the tuner has no bound for it)
-``settling_time_ms``       ms         lower   the torque step's 2 % settling time (likewise)
+``overshoot_pct``          %          lower   the torque step's overshoot (the implementation
+                                              model's tuner bounds it, proved)
+``settling_time_ms``       ms         lower   the torque step's settling time (the spec's
+                                              settling band, 2 % by default; likewise)
 =========================  =========  ======  ===================================================
 
 Each value is read from a :class:`~sea_tune.tuning.result.TuneResult` (its
@@ -47,6 +48,8 @@ BOUNDS = {
     "peak_db": "resonance_peak_db",
     "tracking_error": "tracking_error_max",
     "delay_margin_ms": "delay_margin_ms",
+    "overshoot_pct": "overshoot_pct",
+    "settling_time_ms": "settling_time_ms",
 }
 
 
@@ -95,11 +98,13 @@ _BASE = {
     "peak_db": ("dB", "lower", "resonance peak (dB)"),
     "tracking_error": ("", "lower", "tracking error max |1 - H| (-)"),
     "delay_margin_ms": ("ms", "higher", "delay margin (ms)"),
+    "overshoot_pct": ("%", "lower", "torque step overshoot (%)"),
+    "settling_time_ms": ("ms", "lower", "torque step settling time (ms)"),
 }
 
 #: every axis metric's name (``noise_asd_peak`` takes ``:SENSOR``)
 METRIC_NAMES: tuple[str, ...] = (*_BASE, *(f"noise_asd_peak:{s}" for s in SENSORS))
-#: metrics every point reports that a front cannot sweep yet (no tuner bound): the step's figures
+#: the step's figures among the metrics (read from the report's ``step``; implementation model only as axes)
 POINT_METRICS = ("overshoot_pct", "settling_time_ms")
 
 
@@ -117,9 +122,6 @@ def get_metric(name: str, field: str = "metric") -> Metric:
     if name in _BASE:
         unit, better, label = _BASE[name]
         return Metric(name, unit, better, label)
-    if name in POINT_METRICS:
-        raise ParameterError(f"{field}: {name} is reported for every point of a front but cannot be an axis yet: the "
-                             f"tuner has no {name} bound to sweep; the axes are {', '.join(METRIC_NAMES)}")
     kind, _, sensor = name.partition(":")
     if kind == "noise_asd_peak" and sensor in SENSORS:
         return Metric(name, "N m", "lower", f"{sensor} noise ASD peak (N m)", sensor)

@@ -5,7 +5,8 @@ impedance (``impedance_db``) subject to certified bounds; a front sweeps one
 of those bounds, the epsilon, and re-tunes at each value.
 
 * A metric the tuner bounds directly (``noise_asd_peak:SENSOR``,
-  ``bandwidth_hz``, ``peak_db``, ``tracking_error``, ``delay_margin_ms``)
+  ``bandwidth_hz``, ``peak_db``, ``tracking_error``, ``delay_margin_ms``,
+  and on the implementation model ``overshoot_pct`` and ``settling_time_ms``)
   is swept as that bound, over ``FrontSpec.x_range`` or a default range
   (see :class:`~sea_tune.fronts.spec.FrontSpec`).
 * ``noise_rms`` is swept as ``tune.noise_rms_max``, the tuner's bound on
@@ -56,6 +57,11 @@ BUDGET_RTOL = 1e-5
 ANCHOR_PARTS = 2
 #: the swept metrics that are noise: their fronts run between a loud and a quiet anchor
 NOISE_KINDS = ("noise_rms", "noise_asd_peak")
+#: the step-response metrics the tuner bounds (implementation model), and the low end of their default range
+#: as a fraction of the unbounded (loud) design's figure: on the default cascaded PID that is 11 % to 19 %
+#: overshoot, inside what the default budgets allow (about 8 % at best, with the motor-velocity noise budget)
+STEP_METRICS = ("overshoot_pct", "settling_time_ms")
+STEP_RANGE = 0.6
 
 
 @dataclass(frozen=True)
@@ -166,8 +172,8 @@ def _check_controller(ctrl: Controller, problem: Problem, ax: Axes, spec: TuneSp
     s = ax.swept
     if s.sensor is not None and s.sensor not in ctrl.sensors:
         raise ParameterError(f"{s.name}: {ctrl.name} does not use the {s.sensor} sensor; it uses {list(ctrl.sensors)}")
-    if s.kind == "delay_margin_ms" and problem.implementation is None:
-        raise ParameterError("delay_margin_ms is bounded on the implementation model only: drop --ideal, or add an [implementation] table")
+    if s.kind in ("delay_margin_ms", *STEP_METRICS) and problem.implementation is None:
+        raise ParameterError(f"{s.kind} is bounded on the implementation model only: drop --ideal, or add an [implementation] table")
     if fs.x_range is not None and s.kind == "noise_rms":
         raise ParameterError("x_range does not apply to noise_rms: its front runs between its quiet and loud anchors")
     return resolve(problem, ctrl, lift(spec, ctrl, s))  # the controller-specific rules of [tune]: free gains, bounds, bands
@@ -193,8 +199,8 @@ def lift(spec: TuneSpec, ctrl: Controller, swept: Metric) -> TuneSpec:
         return replace(spec, resonance_peak_db=v.LIMITS["peak_db"].high, damping_ratio=None)
     if swept.kind == "tracking_error":
         return replace(spec, tracking_error_max=None)
-    if swept.kind == "delay_margin_ms":
-        return replace(spec, delay_margin_ms=None)
+    if swept.kind in ("delay_margin_ms", *STEP_METRICS):
+        return replace(spec, **{swept.kind: None})
     return spec
 
 
@@ -211,6 +217,8 @@ def _bounded(spec: TuneSpec, swept: Metric, eps: float) -> GridPoint:
         return GridPoint(eps, replace(spec, resonance_peak_db=eps, damping_ratio=None), {"resonance_peak_db": eps})
     if swept.kind == "tracking_error":
         return GridPoint(eps, replace(spec, tracking_error_max=eps), {"tracking_error_max": eps})
+    if swept.kind in STEP_METRICS:
+        return GridPoint(eps, replace(spec, **{swept.kind: eps}), {swept.kind: eps})
     return GridPoint(eps, replace(spec, delay_margin_ms=eps), {"delay_margin_ms": eps})
 
 
@@ -266,6 +274,9 @@ def _default_range(plan: Plan, s: Metric, anchors: Mapping[str, PointOutcome],
     elif s.kind == "delay_margin_ms":
         x0 = loud.get(s.name, math.nan)
         lo_hi = (x0, 2 * x0)
+    elif s.kind in STEP_METRICS:  # below the unbounded design's figure: every cut of it costs impedance
+        x1 = loud.get(s.name, math.nan)
+        lo_hi = (STEP_RANGE * x1, x1)
     else:
         x1 = loud.get(s.name, math.nan)
         x0 = 0.5 * min(ref.get(s.name, x1), x1)

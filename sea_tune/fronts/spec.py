@@ -31,7 +31,8 @@ class FrontSpec:
         bounds directly. Default: ``bandwidth_hz`` 0.5 to 1.5 times the
         target; ``peak_db`` and ``tracking_error`` from half the reference
         design's value to the value with the bound lifted; ``delay_margin_ms``
-        from the lifted value to twice it. ``noise_rms`` runs between its anchors.
+        from the lifted value to twice it; ``overshoot_pct`` and ``settling_time_ms`` from
+        0.6 times the lifted value to it. ``noise_rms`` runs between its anchors.
     weights : (float, float)
         Weighted sum: the range of ``noise_weight`` (log-spaced).
     quiet_weight : float

@@ -257,14 +257,32 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
         elif abs(x - math.log(lo)) < 1e-6:
             at_bounds.append(f"{n} at its lower bound {lo:g}")
     msg = "infeasible: these targets conflict and cannot all be met: " + "; ".join(parts) + "."
+    msg += _partners(r, d, worst)
     if at_bounds:
         msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
     msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
-            "tune.noise_rms_max or tune.tracking_error_max, or free more gains.")
+            "tune.noise_rms_max or tune.tracking_error_max" + (", tune.overshoot_pct, tune.settling_time_ms or tune.rise_time_ms"
+                                                              if any(c.timed for c in r.constraints) else "") + ", or free more gains.")
     if r.robustness > 0:
         msg += (f" The design must also hold at every corner of +-{100 * r.robustness:g} % inertia, damping and stiffness; "
                 "a smaller tune.robustness (--robustness; 0 is the nominal design) relaxes that.")
     return Status.INFEASIBLE, msg
+
+
+def _partners(r: Resolved, d: Infeasibility, worst: list[str]) -> str:
+    """Where one target alone is missed: the targets at their bounds in the least-violating design (float screens,
+    implementation model), the other side of the conflict, in words."""
+    if len(worst) != 1 or r.model != "implementation":
+        return ""
+    try:
+        from .verify_sampled import screen_binding
+
+        names = [n for n in screen_binding(r, gains_at(r, values_from_log(r, np.array(d.log_values)))) if n not in worst]
+    except Exception:  # noqa: BLE001 - the message stands without it
+        return ""
+    words = {c.name: c.words.split(" (")[0] for c in r.constraints}
+    return (" It is missed so that these hold, at their bounds in the least-violating design: "
+            + "; ".join(words[n] for n in names) + ".") if names else ""
 
 
 def _failing_scenario(c: Constraint, reps: list[tuple[str, LoopSummary]]) -> tuple[str, LoopSummary | None]:
@@ -289,6 +307,11 @@ def _achieved(c: Constraint, rep: LoopSummary | None, slack: float) -> str:
             return f"the closest design has {total_noise_rms(rep.noise_rms):.4g} N m RMS"
         if c.kind is ConstraintKind.PASSIVITY:
             return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
+        st = rep.step or {}
+        if c.kind is ConstraintKind.STEP_OVERSHOOT and st.get("overshoot_pct") is not None:
+            return f"the closest design overshoots {st['overshoot_pct']:.4g} %"
+        if c.kind is ConstraintKind.STEP_SETTLING and st.get("settling_time_ms") is not None:
+            return f"the closest design settles in {st['settling_time_ms']:.4g} ms"
     return f"missed by {100 * slack:.3g} % of the bound"
 
 

@@ -318,10 +318,10 @@ class TuneSpec:
         """The step-response targets: finite positive bounds, and the settling band in (0, 1)."""
         if self.overshoot_pct is not None:
             object.__setattr__(self, "overshoot_pct", v.positive("tune.overshoot_pct", self.overshoot_pct,
-                                                                 "(an upper bound in % of the final value, e.g. 5)", limit="overshoot_pct"))
+                                                                 "give an upper bound in % of the final value, e.g. 5", limit="overshoot_pct"))
         for name in ("settling_time_ms", "rise_time_ms"):
             if getattr(self, name) is not None:
-                object.__setattr__(self, name, v.positive(f"tune.{name}", getattr(self, name), "(an upper bound in ms)",
+                object.__setattr__(self, name, v.positive(f"tune.{name}", getattr(self, name), "give an upper bound in ms",
                                                           limit="step_time_ms"))
         band = v.real("tune.settling_band", self.settling_band)
         if not 0.0 < band < 1.0:

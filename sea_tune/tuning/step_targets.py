@@ -8,7 +8,8 @@ proved by :mod:`sea_tune.tuning.verify_step`).
 
 **The horizon.** The overshoot's grid holds every sample up to the
 reference design's 2 % settling time or :data:`HORIZON_PEAKS` times its
-peak time, whichever comes first (at most :data:`MAX_KNOTS` samples), and
+peak time, whichever comes first (at most :data:`MAX_KNOTS` samples; past
+:data:`SUB_PEAKS` peak times every :data:`TAIL_STRIDE`-th), and
 :data:`SUBGRID` points inside each sampling interval up to :data:`SUB_PEAKS`
 peak times, where the response moves fast enough for its inter-sample
 maximum to matter. (Every sample to the settling time was tried first: on
@@ -36,9 +37,11 @@ MAX_KNOTS = 1500
 #: the samples reach at most this many of the reference's peak times (or its settling time, if sooner)
 HORIZON_PEAKS = 10.0
 #: the sub-grid reaches this many of the reference's peak times
-SUB_PEAKS = 4.0
+SUB_PEAKS = 2.5
 #: points inside each sampling interval of the sub-grid
-SUBGRID = 4
+SUBGRID = 3
+#: past the sub-grid, every this many samples (the tail is slow; the proof and the cuts see every one)
+TAIL_STRIDE = 3
 #: the rise-time target: the response reaches this fraction of its final value by then
 RISE_LEVEL = 0.9
 
@@ -83,7 +86,7 @@ def step_constraints(spec: TuneSpec, problem: Problem, ref_loop: Any, sampled: b
     n_sub = int(min(math.ceil(SUB_PEAKS * peak_s / T), n_all))
     out = []
     if spec.overshoot_pct is not None:
-        samples = T * np.arange(1, n_all + 1)
+        samples = T * np.concatenate([np.arange(1, n_sub + 1), np.arange(n_sub + TAIL_STRIDE, n_all + 1, TAIL_STRIDE)])
         inner = T * (np.arange(n_sub)[:, None] + np.arange(1, SUBGRID + 1)[None, :] / (SUBGRID + 1)).ravel()
         times = tuple(float(t) for t in np.unique(np.concatenate([samples, inner])))
         out.append(Constraint(ConstraintKind.STEP_OVERSHOOT, f"torque step overshoot <= {spec.overshoot_pct:g} % (proved, nominal loop)",

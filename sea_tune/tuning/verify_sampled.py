@@ -65,6 +65,21 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     return out + rest, stable
 
 
+def screen_binding(r: Resolved, gains: Gains, tol: float = 1e-3) -> list[str]:
+    """The constraints met within ``tol`` (normalised slack) on the float screens of the nominal loop, no proofs:
+    at the least-violating design of an infeasible problem, the targets the violated one conflicts with."""
+    loop = SampledLoop(r.controller, r.problem, gains)
+    ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
+    out = []
+    for c in r.constraints:
+        if c.equality or c.integral:
+            continue
+        chk = step_check(c, r, loop, prove=False) if c.timed else _screen(c, loop, ref)
+        if chk.ok and chk.slack <= tol:
+            out.append(c.name)
+    return out
+
+
 def _merge(name: str, results: list[Check]) -> Check:
     """One check from a constraint's checks in several scenarios: met in all, the worst slack, every violation."""
     worst = min(results, key=lambda c: c.slack)

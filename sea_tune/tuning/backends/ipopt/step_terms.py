@@ -24,6 +24,10 @@ from ....analysis.step_systems import plant_matrices, sampled_matrices
 from ...constraints import Constraint, ConstraintKind
 from ...tolerances import TOLERANCES
 
+#: the overshoot and settling rows hold this much (relative) inside their bounds: the torque between the
+#: sub-grid's points exceeds them by at most ``(w dt)^2 / 8`` of the response, about 3e-4 at 30 Hz with
+#: dt = 0.25 ms, so a binding optimum would fail its proof by that much and need a cut (a rebuilt NLP)
+STEP_MARGIN = 5e-4
 #: a time within this fraction of a sample of a sample instant is that sample (the grid's rounding)
 SNAP = 1e-9
 
@@ -97,17 +101,19 @@ def step_response(terms: Any, times: np.ndarray) -> tuple[Any, Any]:
 def step_row(gi: int, con: Constraint, terms: Any, grids: Mapping[str, np.ndarray], acc: Any, r: Any) -> tuple[Any, float, float, Any]:
     """A step constraint's rows on its time grid: ``(expr, lower, upper, probe)`` as the frequency rows give them.
 
-    Overshoot: ``(y/y_ss)/c - 1 <= -strict``; settling: ``(y/y_ss - 1)/c`` in
-    ``[-1 + strict, 1 - strict]``; rise: ``(y/y_ss)/c - 1 >= strict``.
+    Overshoot: ``(y/y_ss)/c - 1 <= -m``; settling: ``(y/y_ss - 1)/c`` in
+    ``[-1 + m, 1 - m]`` (``m`` is :data:`STEP_MARGIN`); rise, exact at its one
+    time: ``(y/y_ss)/c - 1 >= grid_strict``.
     """
     import casadi as ca
 
     strict = TOLERANCES.grid_strict
+    inner = max(strict, STEP_MARGIN)
     y, yss = step_response(terms, np.asarray(grids[con.name], float))
     ratio = y / yss
     c = acc.cpar[gi]
     if con.kind is ConstraintKind.STEP_OVERSHOOT:
-        return ratio / c - 1.0, -ca.inf, -strict, ratio
+        return ratio / c - 1.0, -ca.inf, -inner, ratio
     if con.kind is ConstraintKind.STEP_SETTLING:
-        return (ratio - 1.0) / c, -1.0 + strict, 1.0 - strict, ratio
+        return (ratio - 1.0) / c, -1.0 + inner, 1.0 - inner, ratio
     return ratio / c - 1.0, strict, ca.inf, ratio
