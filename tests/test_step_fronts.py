@@ -1,4 +1,4 @@
-"""The step's figures as metrics of every front point (issue 18, item 4), not (yet) as axes."""
+"""The step's figures as metrics of every front point and as swept axes (issue 18, item 4)."""
 
 from __future__ import annotations
 
@@ -32,6 +32,34 @@ def test_an_older_report_without_step_figures_reads_as_nan():
 
 
 @pytest.mark.parametrize("name", POINT_METRICS)
-def test_step_metrics_are_not_axes_yet(name):
-    with pytest.raises(ParameterError, match="cannot be an axis yet"):
-        get_metric(name, "--x")
+def test_step_metrics_are_axes_swept_as_the_tuners_bound(name):
+    from sea_tune.fronts.plan import _bounded, lift, preflight
+
+    m = get_metric(name, "--x")
+    assert m.bound == name and m.better == "lower"
+    plan = preflight(None, "cpid", name, "impedance_db", 3)
+    assert plan.axes.swept.name == name
+    sw = plan.sweeps[0]
+    assert getattr(sw.anchors["loud"], name) is None  # the loud anchor: the bound lifted
+    pt = _bounded(lift(sw.spec, sw.ctrl, m), m, 12.0)
+    assert getattr(pt.spec, name) == 12.0 and pt.bound == {name: 12.0}
+
+
+def test_the_default_overshoot_range_runs_below_the_unbounded_design():
+    from types import SimpleNamespace
+
+    from sea_tune.fronts.plan import STEP_RANGE, _default_range, preflight
+
+    plan = preflight(None, "cpid", "overshoot_pct", "impedance_db", 3)
+    loud = SimpleNamespace(metrics_or_none={"overshoot_pct": 18.9})
+    lo, hi = _default_range(plan, plan.axes.swept, {"loud": loud}, None)
+    assert (lo, hi) == pytest.approx((STEP_RANGE * 18.9, 18.9))
+
+
+@pytest.mark.parametrize("name", POINT_METRICS)
+def test_step_axes_need_the_implementation_model(name):
+    from sea_tune.fronts.plan import preflight
+
+    prob = load_problem(None).ideal()
+    with pytest.raises(ParameterError, match="implementation model only"):
+        preflight(prob, "cpid", name, "impedance_db", 3)

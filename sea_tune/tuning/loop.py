@@ -233,7 +233,9 @@ def _trajectory(session: Session, r: Resolved, k: int, cand: Mapping[str, float]
 
 def binding(r: Resolved, checks: list[Check], values: Mapping[str, float], constant: list[str]) -> list[str]:
     """Constraints met with equality that depend on the free gains, and gains at a bound."""
-    out = [c.name for c in checks if c.ok and c.slack <= TOLERANCES.binding and c.name not in constant]
+    timed = {c.name for c in r.constraints if c.timed}  # held step_margin inside their bounds by the NLP
+    tol = {n: 2 * TOLERANCES.step_margin for n in timed}
+    out = [c.name for c in checks if c.ok and c.slack <= tol.get(c.name, TOLERANCES.binding) and c.name not in constant]
     eq = next((c for c in r.constraints if c.equality), None)
     if eq is not None and eq.name not in constant:  # the window's two sides are the one target
         sides = {c.name for c in r.constraints if c.kind in (ConstraintKind.BANDWIDTH_LOW, ConstraintKind.BANDWIDTH_HIGH)}

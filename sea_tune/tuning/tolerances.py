@@ -46,6 +46,12 @@ class Tolerances:
         NLP: ``noise_rms_max`` squared is tightened by this fraction, which
         covers the error of its fixed quadrature (below 2e-7 on the paper's
         stable designs, either model; verified by the report's adaptive integral).
+    step_margin : float
+        NLP: the overshoot and settling rows hold this much inside their bounds
+        (relative): the torque between the sub-grid's points exceeds them by at
+        most ``(w dt)^2 / 8`` of the response, about 3e-4 at 30 Hz with dt =
+        0.25 ms, so that a binding optimum would otherwise fail its proof and
+        need a cut (a rebuilt NLP). A step target within twice this is binding.
     """
 
     grid_strict: float = 1e-6
@@ -57,6 +63,7 @@ class Tolerances:
     alpha_margin: float = 1e-5
     alpha_noise: float = 1e-7
     quadrature: float = 1e-6
+    step_margin: float = 5e-4
 
     @property
     def reference_db(self) -> float:

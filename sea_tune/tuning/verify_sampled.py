@@ -75,7 +75,7 @@ def screen_binding(r: Resolved, gains: Gains, tol: float = 1e-3) -> list[str]:
         if c.equality or c.integral:
             continue
         chk = step_check(c, r, loop, prove=False) if c.timed else _screen(c, loop, ref)
-        if chk.ok and chk.slack <= tol:
+        if chk.slack <= tol:  # at its bound, or (by the elastic slack's rounding) a hair over it
             out.append(c.name)
     return out
 

@@ -24,10 +24,6 @@ from ....analysis.step_systems import plant_matrices, sampled_matrices
 from ...constraints import Constraint, ConstraintKind
 from ...tolerances import TOLERANCES
 
-#: the overshoot and settling rows hold this much (relative) inside their bounds: the torque between the
-#: sub-grid's points exceeds them by at most ``(w dt)^2 / 8`` of the response, about 3e-4 at 30 Hz with
-#: dt = 0.25 ms, so a binding optimum would fail its proof by that much and need a cut (a rebuilt NLP)
-STEP_MARGIN = 5e-4
 #: a time within this fraction of a sample of a sample instant is that sample (the grid's rounding)
 SNAP = 1e-9
 
@@ -102,13 +98,13 @@ def step_row(gi: int, con: Constraint, terms: Any, grids: Mapping[str, np.ndarra
     """A step constraint's rows on its time grid: ``(expr, lower, upper, probe)`` as the frequency rows give them.
 
     Overshoot: ``(y/y_ss)/c - 1 <= -m``; settling: ``(y/y_ss - 1)/c`` in
-    ``[-1 + m, 1 - m]`` (``m`` is :data:`STEP_MARGIN`); rise, exact at its one
+    ``[-1 + m, 1 - m]`` (``m`` is ``TOLERANCES.step_margin``); rise, exact at its one
     time: ``(y/y_ss)/c - 1 >= grid_strict``.
     """
     import casadi as ca
 
     strict = TOLERANCES.grid_strict
-    inner = max(strict, STEP_MARGIN)
+    inner = max(strict, TOLERANCES.step_margin)  # the sub-grid's inter-sample excess (see Tolerances)
     y, yss = step_response(terms, np.asarray(grids[con.name], float))
     ratio = y / yss
     c = acc.cpar[gi]

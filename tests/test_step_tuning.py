@@ -1,0 +1,192 @@
+"""Step-response targets in the tuner (issue 18, items 2-3): posed on the sampled loop, proved, refused when bad."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sea_tune.design.rules import closed_loop
+from sea_tune.errors import ParameterError
+from sea_tune.model.controllers import get_controller
+from sea_tune.model.problem import load_problem
+from sea_tune.status import Status
+from sea_tune.tuning.constraints import ConstraintKind
+from sea_tune.tuning.formulation import CONSTRAINT_BUILDERS, gains_at, initial_grids, resolve
+from sea_tune.tuning.solve import solve
+from sea_tune.tuning.spec import TuneSpec
+from sea_tune.tuning.verify import check_all
+
+from sim_linear import run as simulate
+
+
+@pytest.fixture(scope="module")
+def prob():
+    return load_problem(None)
+
+
+def _cli(*args: str, tmp_path=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "sea_tune.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+# ----------------------------------------------------------------- input
+
+
+@pytest.mark.parametrize("kw", [{"overshoot_pct": -1.0}, {"overshoot_pct": math.nan}, {"overshoot_pct": 0.0},
+                                {"overshoot_pct": math.inf}, {"settling_time_ms": -5.0}, {"rise_time_ms": math.nan},
+                                {"settling_band": 0.0}, {"settling_band": 1.0}, {"settling_band": 1.5},
+                                {"overshoot_pct": "5"}])
+def test_bad_step_targets_are_refused_naming_the_field(kw):
+    with pytest.raises(ParameterError, match="tune." + next(iter(kw))):
+        TuneSpec(**kw)
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "0"])
+def test_cli_bad_overshoot_exits_2_with_one_line(value):
+    r = _cli("solve", f"--overshoot-pct={value}")
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "overshoot_pct" in lines[0] and "Traceback" not in r.stderr
+
+
+def _problem_with(tmp_path, extra: str) -> str:
+    from importlib import resources
+
+    text = resources.files("sea_tune.problems").joinpath("symbitron.toml").read_text("utf-8")
+    assert "[tune]" not in text
+    p = tmp_path / "p.toml"
+    p.write_text(text + "\n[tune]\n" + extra + "\n")
+    return str(p)
+
+
+@pytest.mark.parametrize("extra, word", [("settling_band = 1.5", "settling_band"), ("settling_time_ms = 1.0", "unreachable"),
+                                         ("rise_time_ms = 2.0", "unreachable"), ("settling_time_ms = 1e5", "beyond")])
+def test_bad_settling_input_exits_2_with_one_line(tmp_path, extra, word):
+    r = _cli("solve", "--problem", _problem_with(tmp_path, extra))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and word in lines[0], r.stderr
+
+
+def test_the_ideal_model_refuses_step_targets_naming_the_fix():
+    r = _cli("solve", "--ideal", "--overshoot-pct", "5")
+    assert r.returncode == 2 and "[implementation]" in r.stderr and "drop --ideal" in r.stderr
+
+
+# ----------------------------------------------------------------- the posed problem
+
+
+def test_the_step_target_is_one_more_constraint_of_the_builders(prob):
+    r = resolve(prob, get_controller("cpid"), TuneSpec(overshoot_pct=10, settling_time_ms=400, rise_time_ms=20, robustness=0))
+    kinds = [c.kind for c in r.constraints]
+    assert kinds[-3:] == [ConstraintKind.STEP_OVERSHOOT, ConstraintKind.STEP_SETTLING, ConstraintKind.STEP_RISE]
+    assert any(b.__name__ == "_step" for b in CONSTRAINT_BUILDERS)
+    os_ = r.constraints[-3]
+    assert os_.c == pytest.approx(1.10) and not os_.every_scenario
+    g = initial_grids(r)
+    T = prob.implementation.period_s
+    k = g["overshoot"] / T
+    assert np.all(np.diff(g["overshoot"]) > 0) and g["overshoot"][0] > 0
+    assert np.sum(np.abs(k - np.round(k)) > 1e-6) > 0  # the inter-sample sub-grid
+    assert g["settling_time"][0] == pytest.approx(0.4) and g["rise_time"].tolist() == [0.02]
+
+
+def test_the_nlp_step_response_is_the_analysis_one(prob):
+    """The symbolic recursion (delta basis, ZOH plant, sub-grid) evaluated at a design equals the analysis' step."""
+    import casadi as ca
+
+    from sea_tune.tuning.backends.ipopt.sampled_terms import SampledTerms
+    from sea_tune.tuning.backends.ipopt.step_terms import step_response
+
+    ctrl = get_controller("cpid")
+    r = resolve(prob, ctrl, TuneSpec(robustness=0))
+    y = ca.SX.sym("y", len(r.free))
+    flat = dict(r.fixed)
+    flat.update({n: ca.exp(y[i]) for i, n in enumerate(r.free)})
+    times = np.concatenate([1e-3 * np.arange(1, 300), 1e-3 * (np.arange(80) + 0.37), [0.5123]])
+    ys, yss = step_response(SampledTerms(r, flat), times)
+    vals = {"KPo": 0.8, "KIo": 4.0, "KDo": 0.02, "KPi": 2.8, "KIi": 6.5}
+    f = ca.Function("f", [y], [ys, yss])
+    yv, sv = (np.asarray(a).ravel() for a in f(np.log([vals[n] for n in r.free])))
+    loop = closed_loop(ctrl, prob, gains_at(r, vals))
+    assert sv[0] == pytest.approx(loop.step_system.dc_gain, rel=1e-12)
+    np.testing.assert_allclose(yv, loop.step_system.response(times), rtol=0, atol=1e-12)
+
+
+# ----------------------------------------------------------------- verification
+
+
+def _reference_case(prob):
+    r0 = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0))
+    ref = closed_loop(get_controller("cpid"), prob, r0.reference_gains)
+    return r0, ref, ref.step_info().overshoot_pct
+
+
+def test_the_reference_cpid_is_refused_one_percent_below_its_overshoot(prob):
+    """The problem's Table 2 cascaded PID (the reference: its inner PI scaled to the implemented loop's 30 Hz) at
+    the bound (its exact overshoot - 1 %) fails verification, and the reason is the proof's."""
+    from sea_tune.analysis.step_proof import prove_step
+
+    r0, ref, os_ref = _reference_case(prob)
+    r = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, overshoot_pct=os_ref - 1.0))
+    checks, stable = check_all(r, r.reference_gains)
+    chk = next(c for c in checks if c.name == "overshoot")
+    assert stable and not chk.ok and chk.slack < 0 and chk.violations  # the screen's cut: the peak's time
+    peak_s = 1e-3 * ref.step_info().peak_time_ms
+    assert min(abs(t - peak_s) for t in chk.violations) < 1e-3
+    pr = prove_step(ref, os_ref - 1.0)
+    assert not pr.certified and pr.overshoot_lower_pct > os_ref - 1.0 and "at least" in pr.reason
+
+
+def test_a_nominal_overshoot_bound_is_proved_and_confirmed_by_an_independent_simulation(prob):
+    res = solve(prob, "cpid", TuneSpec(robustness=0, overshoot_pct=10.0))
+    assert res.status is Status.OPTIMAL, res.message
+    d = json.loads(res.to_json())
+    chk = next(c for c in d["checks"] if c["name"] == "overshoot")
+    pr = chk["step_proof"]
+    assert chk["ok"] and pr["certified"] and pr["overshoot_upper_pct"] <= 10.0
+    assert "overshoot" in d["binding"]
+    _confirm_by_simulation(prob, res, 10.0, pr)
+
+
+def _confirm_by_simulation(prob, res, bound, proof):
+    """tests/sim_linear (independent of the analysis) at the samples, and the analysis' exact response at 100x
+    finer sampling between them: both below the bound, and inside the proof's enclosure."""
+    loop = closed_loop(get_controller("cpid"), prob, res.gains)
+    sim = simulate(loop, 400, tau_d=lambda k: np.ones(1), substeps=100)  # 0.4 s, past the peak, 100 points a sample
+    y_sim = sim["tau_k_fine"].ravel()
+    yss = loop.step_system.dc_gain
+    fine = loop.step_system.response(np.arange(0, 1.0, loop.period_s / 100))
+    os_fine = 100 * (fine.max() / yss - 1)
+    assert 100 * (y_sim.max() / yss - 1) <= bound
+    np.testing.assert_allclose(y_sim, loop.step_system.response(np.arange(y_sim.size) * loop.period_s / 100), atol=1e-9)
+    assert os_fine <= bound and os_fine <= proof["overshoot_upper_pct"] + 1e-9
+    assert os_fine >= proof["overshoot_lower_pct"] - 1e-9
+
+
+def test_a_rise_time_target_is_proved_at_its_time(prob):
+    from sea_tune.tuning.verify_step import step_check
+
+    r = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, rise_time_ms=15.0))
+    loop = closed_loop(get_controller("cpid"), prob, r.reference_gains)
+    chk = step_check(r.constraints[-1], r, loop)
+    assert chk.ok and chk.proof["value_lower"] >= 0.9 * chk.proof["steady_state_upper"]
+    assert loop.step_info().rise_time_ms <= 15.0
+    tight = replace(r.constraints[-1], times_s=(1e-3 * 0.5 * loop.step_info().rise_time_ms,))
+    assert not step_check(tight, r, loop).ok
+
+
+def test_a_settling_target_is_proved_by_prove_step(prob):
+    from sea_tune.tuning.verify_step import step_check
+
+    r = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, settling_time_ms=1500.0))
+    loop = closed_loop(get_controller("cpid"), prob, r.reference_gains)  # settles in about 1230 ms
+    chk = step_check(r.constraints[-1], r, loop)
+    assert chk.ok and chk.proof["settling_upper"] <= 0.02
+    r2 = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, settling_time_ms=600.0))
+    bad = step_check(r2.constraints[-1], r2, loop)
+    assert not bad.ok and bad.violations and min(bad.violations) >= 0.6
