@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from sim_linear import run as simulate
 
 from sea_tune.design.rules import closed_loop
 from sea_tune.errors import ParameterError
@@ -21,8 +22,6 @@ from sea_tune.tuning.formulation import CONSTRAINT_BUILDERS, gains_at, initial_g
 from sea_tune.tuning.solve import solve
 from sea_tune.tuning.spec import TuneSpec
 from sea_tune.tuning.verify import check_all
-
-from sim_linear import run as simulate
 
 
 @pytest.fixture(scope="module")

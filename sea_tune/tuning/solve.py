@@ -270,9 +270,9 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
 
 
 def _partners(r: Resolved, d: Infeasibility, worst: list[str]) -> str:
-    """Where one target alone is missed: the targets at their bounds in the least-violating design (float screens,
-    implementation model), the other side of the conflict, in words."""
-    if len(worst) != 1 or r.model != "implementation":
+    """Where a step target alone is missed (they exist on the implementation model only): the targets at their
+    bounds in the least-violating design (float screens), the other side of the conflict, in words."""
+    if len(worst) != 1 or not any(c.timed and c.name == worst[0] for c in r.constraints):
         return ""
     try:
         from .verify_sampled import screen_binding
