@@ -41,6 +41,12 @@ def umask():
 #: fast tier (the README's test command, ``-m "not acceptance"``) leaves out. Listed here, in one place, by node
 #: id prefix, so the tiers are visible at a glance; each has a shorter sibling in the fast tier named beside it.
 ACCEPTANCE = (
+    # step targets through the CLI: robust solves at 5 % (infeasible, then with a budget lifted) and at the reference's
+    # overshoot - 1 %, and the overshoot fronts (fast: test_step_tuning.py's nominal solves, test_step_fronts.py's plans)
+    "tests/test_step_tuning.py::test_acceptance_five_percent_on_the_default_problem",
+    "tests/test_step_tuning.py::test_acceptance_the_reference_cpid_refused_then_tuned_robustly",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_front_three_points",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_front_ten_points",
     # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
     "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,

@@ -164,7 +164,7 @@ def _confirm_by_simulation(prob, res, bound, proof):
     assert 100 * (y_sim.max() / yss - 1) <= bound
     np.testing.assert_allclose(y_sim, loop.step_system.response(np.arange(y_sim.size) * loop.period_s / 100), atol=1e-9)
     assert os_fine <= bound and os_fine <= proof["overshoot_upper_pct"] + 1e-9
-    assert os_fine >= proof["overshoot_lower_pct"] - 1e-9
+    assert os_fine >= proof["overshoot_lower_pct"] - 1e-5  # 100 points a sample: coarser than the proof's 1024 cells
 
 
 def test_a_rise_time_target_is_proved_at_its_time(prob):
@@ -189,3 +189,66 @@ def test_a_settling_target_is_proved_by_prove_step(prob):
     r2 = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, settling_time_ms=600.0))
     bad = step_check(r2.constraints[-1], r2, loop)
     assert not bad.ok and bad.violations and min(bad.violations) >= 0.6
+
+
+def test_the_reference_cpid_bound_is_then_met_by_a_certified_design(prob):
+    """Fast sibling of the acceptance solve below: the nominal tuner at the reference's overshoot - 1 %."""
+    _, _, os_ref = _reference_case(prob)
+    res = solve(prob, "cpid", TuneSpec(robustness=0, overshoot_pct=os_ref - 1.0))
+    assert res.status is Status.OPTIMAL, res.message
+    chk = next(c for c in json.loads(res.to_json())["checks"] if c["name"] == "overshoot")
+    assert chk["step_proof"]["certified"] and chk["step_proof"]["overshoot_upper_pct"] <= os_ref - 1.0
+
+
+# ----------------------------------------------------------------- acceptance (tests/conftest.py ACCEPTANCE)
+
+
+def _solve_json(*args: str) -> tuple[int, dict]:
+    r = subprocess.run([sys.executable, "-m", "sea_tune.cli", "solve", "--controller", "cpid", *args, "--json"],
+                       capture_output=True, text=True, timeout=1200)
+    return r.returncode, json.loads(r.stdout)
+
+
+def test_acceptance_five_percent_on_the_default_problem(prob, tmp_path):
+    """``sea-tune solve --controller cpid --overshoot-pct 5``: the default budgets (the reference's noise peaks)
+    allow about 8 % at best, so the default problem says which targets conflict; with the motor-velocity noise
+    budget lifted the same bound is optimal, proved, and confirmed by the independent simulation."""
+    rc, d = _solve_json("--overshoot-pct", "5")
+    assert rc == 1 and d["status"] == "infeasible"
+    assert "conflict" in d["message"] and "torque step overshoot <= 5 %" in d["message"]
+    rc, d = _solve_json("--overshoot-pct", "5", "--problem",
+                        _problem_with(tmp_path, "noise_asd_max = { motor_velocity = 1.0 }"))
+    assert rc == 0 and d["status"] == "optimal", d["message"]
+    pr = next(c for c in d["checks"] if c["name"] == "overshoot")["step_proof"]
+    assert pr["certified"] and pr["overshoot_upper_pct"] <= 5.0
+    from sea_tune.tuning.result import TuneResult
+
+    _confirm_by_simulation(prob, TuneResult.from_dict(d), 5.0, pr)
+
+
+def test_acceptance_the_reference_cpid_refused_then_tuned_robustly(prob):
+    _, _, os_ref = _reference_case(prob)
+    rc, d = _solve_json("--overshoot-pct", repr(os_ref - 1.0))
+    assert rc == 0 and d["status"] == "optimal", d["message"]
+    pr = next(c for c in d["checks"] if c["name"] == "overshoot")["step_proof"]
+    assert pr["certified"] and pr["overshoot_upper_pct"] <= os_ref - 1.0
+
+
+def _front(points: int) -> list[dict]:
+    r = subprocess.run([sys.executable, "-m", "sea_tune.cli", "pareto", "--controller", "cpid", "--x", "overshoot_pct",
+                        "--y", "impedance_db", "--points", str(points), "--json"], capture_output=True, text=True, timeout=3600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    pts = json.loads(r.stdout)["fronts"][0]["points"]
+    assert len(pts) == points
+    for p in pts:
+        assert p["status"] == "optimal" and not p["dominated"] and p["x"] <= p["epsilon"]
+        assert not any(q is not p and q["x"] <= p["x"] and q["y"] <= p["y"] and (q["x"] < p["x"] or q["y"] < p["y"]) for q in pts)
+    return pts
+
+
+def test_acceptance_overshoot_front_three_points():
+    _front(3)
+
+
+def test_acceptance_overshoot_front_ten_points():
+    _front(10)
