@@ -252,3 +252,15 @@ def test_acceptance_overshoot_front_three_points():
 
 def test_acceptance_overshoot_front_ten_points():
     _front(10)
+
+
+def test_a_step_targets_warm_cuts_are_times_a_continuation_carries(prob):
+    """A front's warm-started point passes on its cuts by constraint; a step target's are times (s) on its grid."""
+    from sea_tune.tuning.loop import carried_cuts
+    from sea_tune.tuning.solve import _run_options
+
+    r = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, overshoot_pct=10.0))
+    opts = _run_options(r, None, {"overshoot": [0.0123, 0.4567]}, None)
+    g = initial_grids(r, opts)
+    assert {0.0123, 0.4567} <= set(g["overshoot"].tolist())
+    assert carried_cuts(r, g)["overshoot"] == [0.0123, 0.4567]

@@ -132,7 +132,7 @@ def _run_options(r: Resolved, warm_start: TuneResult | Mapping[str, float] | Non
     if warm_cuts is not None:
         if not isinstance(warm_cuts, Mapping):
             raise ParameterError(f"warm_cuts must be a dict {{constraint: [Hz, ...]}}, got {type(warm_cuts).__name__}")
-        banded = {c.name for c in r.constraints if not c.point and not c.integral}
+        banded = {c.name for c in r.constraints if c.timed or (not c.point and not c.integral)}  # a step target's cuts: times (s)
         unknown = sorted(set(map(str, warm_cuts)) - banded)
         if unknown:
             raise ParameterError(f"warm_cuts: unknown constraint(s) {unknown}; the banded constraints are {sorted(banded)}")
