@@ -47,6 +47,9 @@ ACCEPTANCE = (
     "tests/test_step_tuning.py::test_acceptance_the_reference_cpid_refused_then_tuned_robustly",
     "tests/test_step_tuning.py::test_acceptance_overshoot_front_three_points",
     "tests/test_step_tuning.py::test_acceptance_overshoot_front_ten_points",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_settling_and_rise_together",
+    # a binding nominal bound with the fine simulation: 15-23 s on a loaded machine (fast: the reference's bound)
+    "tests/test_step_tuning.py::test_a_nominal_overshoot_bound_is_proved_and_confirmed_by_an_independent_simulation",
     # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
     "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,

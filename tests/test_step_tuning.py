@@ -264,3 +264,12 @@ def test_a_step_targets_warm_cuts_are_times_a_continuation_carries(prob):
     g = initial_grids(r, opts)
     assert {0.0123, 0.4567} <= set(g["overshoot"].tolist())
     assert carried_cuts(r, g)["overshoot"] == [0.0123, 0.4567]
+
+
+def test_acceptance_overshoot_settling_and_rise_together(prob):
+    res = solve(prob, "cpid", TuneSpec(robustness=0, overshoot_pct=15.0, settling_time_ms=300.0, rise_time_ms=20.0))
+    assert res.status is Status.OPTIMAL, res.message
+    proofs = {c["name"]: c["step_proof"] for c in json.loads(res.to_json())["checks"] if "step_proof" in c}
+    assert set(proofs) == {"overshoot", "settling_time", "rise_time"} and all(p["certified"] for p in proofs.values())
+    info = closed_loop(get_controller("cpid"), prob, res.gains).step_info()
+    assert info.overshoot_pct <= 15.0 and info.settling_time_ms <= 300.0 and info.rise_time_ms <= 20.0
