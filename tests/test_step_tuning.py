@@ -273,3 +273,17 @@ def test_acceptance_overshoot_settling_and_rise_together(prob):
     assert set(proofs) == {"overshoot", "settling_time", "rise_time"} and all(p["certified"] for p in proofs.values())
     info = closed_loop(get_controller("cpid"), prob, res.gains).step_info()
     assert info.overshoot_pct <= 15.0 and info.settling_time_ms <= 300.0 and info.rise_time_ms <= 20.0
+
+
+def test_the_table_2_gains_themselves_are_refused_one_percent_below_their_overshoot(prob):
+    """The problem's [cpid] gains as they stand (Table 2: K_Pi 6, K_Ii 3; 63 Hz on the implemented loop)."""
+    from sea_tune.analysis.step_proof import prove_step
+
+    loop = closed_loop("cpid", prob)
+    assert (loop.gains.KPi, loop.gains.KIi) == (6.0, 3.0)
+    bound = loop.step_info().overshoot_pct - 1.0
+    r = resolve(prob, get_controller("cpid"), TuneSpec(robustness=0, overshoot_pct=bound))
+    checks, _ = check_all(r, loop.gains)
+    assert not next(c for c in checks if c.name == "overshoot").ok
+    pr = prove_step(loop, bound)
+    assert not pr.certified and pr.overshoot_lower_pct > bound
