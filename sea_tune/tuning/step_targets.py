@@ -94,7 +94,8 @@ def step_constraints(spec: TuneSpec, problem: Problem, ref_loop: Any, sampled: b
     if spec.settling_time_ms is not None:
         k0 = math.ceil(1e-3 * spec.settling_time_ms / T - 1e-9)
         k1 = min(max(n_all, 2 * k0), MAX_KNOTS)
-        times = tuple(float(t) for t in T * np.arange(k0, max(k1, k0) + 1))
+        ts = 1e-3 * spec.settling_time_ms  # the first time, then every sample from it on
+        times = tuple(float(t) for t in np.unique(np.concatenate([[ts], T * np.arange(k0, max(k1, k0) + 1)])) if t >= ts)
         words = f"torque step within {100 * spec.settling_band:g} % of its final value from {spec.settling_time_ms:g} ms on (proved)"
         out.append(Constraint(ConstraintKind.STEP_SETTLING, words, "", "", spec.settling_band, "<=", 0.0, 0.0, times_s=times))
     if spec.rise_time_ms is not None:

@@ -71,11 +71,11 @@ def _screen(con: Constraint, t: np.ndarray, y: np.ndarray, yss: float) -> tuple[
         dev = np.abs(y[after] - yss) - con.c * abs(yss)
         return not bool(np.any(dev > tol)), -float(np.max(dev)) / (con.c * abs(yss)), _worst(t[after], dev - tol)
     tr = con.times_s[0]
-    yr = float(loop_value(t, y, tr))
+    yr = _value_before(t, y, tr)
     return bool(yr >= con.c * yss), yr / (con.c * yss) - 1.0, () if yr >= con.c * yss else (tr,)
 
 
-def loop_value(t: np.ndarray, y: np.ndarray, at: float) -> float:
+def _value_before(t: np.ndarray, y: np.ndarray, at: float) -> float:
     """The screen's response at the point nearest ``at`` before it (the rise check's float estimate)."""
     i = int(np.searchsorted(t, at, side="right")) - 1
     return float(y[max(i, 0)])
