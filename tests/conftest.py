@@ -49,6 +49,15 @@ ACCEPTANCE = (
     "tests/test_robust_default.py::test_the_reference_is_a_feasible_point_of_the_robust_spec",
     # the slowest zoo reference in 18 scenarios, 26 s (fast: the other eleven of its three actuators)
     "tests/test_zoo.py::test_reference_is_feasible_for_the_default_spec[valkyrie_rotary-pd-dob]",
+    # step targets through the CLI: robust solves at 5 % (infeasible, then with a budget lifted) and at the reference's
+    # overshoot - 1 %, and the overshoot fronts (fast: test_step_tuning.py's nominal solves, test_step_fronts.py's plans)
+    "tests/test_step_tuning.py::test_acceptance_five_percent_on_the_default_problem",
+    "tests/test_step_tuning.py::test_acceptance_the_reference_cpid_refused_then_tuned_robustly",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_front_three_points",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_front_ten_points",
+    "tests/test_step_tuning.py::test_acceptance_overshoot_settling_and_rise_together",
+    # a binding nominal bound with the fine simulation: 15-23 s on a loaded machine (fast: the reference's bound)
+    "tests/test_step_tuning.py::test_a_nominal_overshoot_bound_is_proved_and_confirmed_by_an_independent_simulation",
     # 66 spawns of the console script, a signal every 10 ms of its start-up (fast: ..._is_an_interrupt, every 20 ms)
     "tests/test_interrupts.py::test_a_signal_during_start_up_is_an_interrupt_every_10_ms",
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,

@@ -72,19 +72,24 @@ CUT_SPREAD = 0.005
 
 
 def refine_grids(r: Resolved, grids: dict[str, np.ndarray], checks: list[Check]) -> list[Check]:
-    """Add each failed check's violating frequencies, with neighbours, to its grid (cutting planes).
+    """Add each failed check's violating frequencies, with neighbours, to its grid (cutting planes); a step
+    target's violating times (s) to its time grid.
 
     Returns the checks that added points, carrying the points added (inside
     the constraint's band); point constraints have no grid.
     """
     bands = {c.name: (c.lo_hz, c.hi_hz) for c in r.constraints}
+    timed = {c.name for c in r.constraints if c.timed}
     refined = []
     for c in checks:
         if c.ok or not c.violations or c.name not in grids:
             continue
         lo, hi = bands[c.name]
-        pts = np.array([f * (1 + k * CUT_SPREAD) for f in c.violations for k in (-1, 0, 1)])
-        pts = np.unique(pts[(pts > lo) & (pts <= hi)])
+        if c.name in timed:  # a step target's cuts are times (s), the violations themselves (verify_step picks them)
+            pts = np.unique(np.asarray(c.violations, float))
+        else:
+            pts = np.array([f * (1 + k * CUT_SPREAD) for f in c.violations for k in (-1, 0, 1)])
+            pts = np.unique(pts[(pts > lo) & (pts <= hi)])
         new = np.setdiff1d(pts, grids[c.name])
         if new.size == 0:
             continue
@@ -228,7 +233,9 @@ def _trajectory(session: Session, r: Resolved, k: int, cand: Mapping[str, float]
 
 def binding(r: Resolved, checks: list[Check], values: Mapping[str, float], constant: list[str]) -> list[str]:
     """Constraints met with equality that depend on the free gains, and gains at a bound."""
-    out = [c.name for c in checks if c.ok and c.slack <= TOLERANCES.binding and c.name not in constant]
+    timed = {c.name for c in r.constraints if c.timed}  # held step_margin inside their bounds by the NLP
+    tol = {n: 2 * TOLERANCES.step_margin for n in timed}
+    out = [c.name for c in checks if c.ok and c.slack <= tol.get(c.name, TOLERANCES.binding) and c.name not in constant]
     eq = next((c for c in r.constraints if c.equality), None)
     if eq is not None and eq.name not in constant:  # the window's two sides are the one target
         sides = {c.name for c in r.constraints if c.kind in (ConstraintKind.BANDWIDTH_LOW, ConstraintKind.BANDWIDTH_HIGH)}
