@@ -63,6 +63,7 @@ ACCEPTANCE = (
     # the six 20-point fronts and their cold re-solves (fast: test_small_fronts_are_certified_and_nondominated,
     # test_executors_agree_bit_for_bit, test_implementation_model_front)
     "tests/test_fronts.py::test_implementation_model_fronts_are_certified_and_nondominated",
+    "tests/test_fronts.py::test_a_robust_front_is_certified_in_every_scenario",
     "tests/test_fronts.py::test_implementation_model_paper_tunings_are_outside_the_fronts_spec",
     "tests/test_fronts.py::test_points_are_certified_and_nondominated",
     "tests/test_fronts.py::test_paper_tunings_lie_on_or_behind_the_front",

@@ -44,10 +44,28 @@ def fronts(pool):
     return "ideal", front(_problem("ideal"), CONTROLLERS, "noise_rms", "impedance_db", 20, executor=pool)
 
 
+def _nominal(p):
+    """``p`` with ``tune.robustness = 0``: the nominal design (the problem's delay and one more sample)."""
+    return replace(p, extra={**p.extra, "tune": {**p.extra.get("tune", {}), "robustness": 0.0}})
+
+
 @pytest.fixture(scope="module")
 def implementation_fronts(pool):
-    """The 20-point noise_rms / impedance_db fronts of the three controllers on the default (implementation) model."""
-    return front(_problem("implementation"), CONTROLLERS, "noise_rms", "impedance_db", 20, executor=pool)
+    """The 20-point noise_rms / impedance_db fronts of the three controllers on the default (implementation) model,
+    nominal (``tune.robustness = 0``: the fronts' mechanics at 20 points; the robust default's front is
+    test_a_robust_front_is_certified_in_every_scenario's, at 4)."""
+    return front(_nominal(_problem("implementation")), CONTROLLERS, "noise_rms", "impedance_db", 20, executor=pool)
+
+
+def test_a_robust_front_is_certified_in_every_scenario(pool):
+    """The default (robust) spec: every point of a 4-point cascaded-PID front certified in all 18 scenarios."""
+    fr = front(_problem("implementation"), ["cpid"], "noise_rms", "impedance_db", 4, executor=pool)
+    curve = fr["cpid"]
+    assert len(curve.points) == 4
+    for p in curve.points:
+        assert p.status == Status.OPTIMAL and p.certified, p.message
+        assert len(p.result.scenarios) == 18 and all(s["stable"] and s["passive"] for s in p.result.scenarios)
+        assert p.result.robustness is not None and p.x <= p.epsilon and not p.dominated
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -71,7 +89,7 @@ def test_implementation_model_paper_tunings_are_outside_the_fronts_spec(implemen
     from sea_tune.design.rules import analytic_gains, closed_loop
     from sea_tune.model.controllers import get_controller
 
-    prob = _problem("implementation")
+    prob = _nominal(_problem("implementation"))
     curve = implementation_fronts[controller]
     analytic = next(r for r in curve.references if "analytic" in r.label)
     assert analytic.metrics["bandwidth_hz"] > 1.5 * prob.target.bandwidth_hz
@@ -180,7 +198,7 @@ def test_three_points_of_each_front_match_a_cold_solve(which, request, pool):
     for c in CONTROLLERS:
         for k in picks:
             p = fr[c].points[k]
-            jobs[(c, k)] = pool.submit(st.solve, _problem(model), c, TuneSpec.from_table(p.result.spec))
+            jobs[(c, k)] = pool.submit(st.solve, _problem(model), c, TuneSpec.from_table(p.result.spec))  # the point's own spec
     compared = []
     for (c, k), fut in jobs.items():
         cold = fut.result()
