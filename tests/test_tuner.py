@@ -324,8 +324,8 @@ def test_scenario_robust_tuning_holds_in_every_corner():
         out = []
         for n in (1, 2):
             for e in (-0.1, 0.1):
-                q = replace(p, plant=replace(p.plant, stiffness=p.plant.stiffness * (1 + e)),
-                            implementation=replace(p.implementation, delay_samples=n))
+                # the spring is off; the controller (the DOB's nominal inverse) keeps the nominal model
+                q = replace(p.with_plant_errors({"stiffness": e}), implementation=replace(p.implementation, delay_samples=n))
                 loop = SampledLoop(st.get_controller("pd-dob"), q, gains)
                 out.append((n, e, loop.stable and loop.passivity().passive))
         return out
