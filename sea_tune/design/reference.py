@@ -356,11 +356,19 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float,
     return first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)"
 
 
+def worst_re_z(controller: Controller, problems: Sequence[Problem], gains: Gains) -> float:
+    """The smallest Re Z (N m s/rad) on the certified band over ``problems`` (implementation model; a dense float
+    grid, not a proof), or ``-inf`` if the loop is unstable in one of them."""
+    lows = []
+    for q in problems:
+        cl = closed_loop(controller, q, gains)
+        if not cl.stable:
+            return -math.inf
+        lows.append(cl.min_re_z(0.0, q.implementation.passivity_hz)[0])
+    return min(lows, default=math.inf)
+
+
 def _looks_passive(controller: Controller, problems: Sequence[Problem], gains: Gains) -> bool:
     """Stable with ``Re Z >= 0`` on the certified band in every problem (a dense float grid: a choice among
     candidates, which the tuner then proves or refutes)."""
-    for q in problems:
-        cl = closed_loop(controller, q, gains)
-        if not cl.stable or cl.min_re_z(0.0, q.implementation.passivity_hz)[0] < -1e-12:
-            return False
-    return True
+    return worst_re_z(controller, problems, gains) >= -1e-12

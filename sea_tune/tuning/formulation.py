@@ -27,7 +27,7 @@ from ..analysis.metrics import (
     resonance_peak_db,
     resonance_peak_db_numeric,
 )
-from ..design.reference import reference_design
+from ..design.reference import reference_design, worst_re_z
 from ..design.rules import closed_loop
 from ..errors import ParameterError, UnattainableTargetError
 from ..model.controllers import Addon, Controller
@@ -328,11 +328,7 @@ def _passivity_floor(controller: Controller, scen: list[Scenario], ref_gains: Ga
     """The robust passivity margin, N m s/rad: :data:`~sea_tune.tuning.scenarios.PASSIVITY_FRACTION` of the
     reference's smallest Re Z on the certified band over every scenario (a dense float grid), or 0 where the
     reference itself is not passive in some scenario."""
-    lows = []
-    for sc in scen:
-        cl = closed_loop(controller, sc.problem, ref_gains)
-        lows.append(cl.min_re_z(0.0, sc.problem.implementation.passivity_hz)[0] if cl.stable else -math.inf)
-    return PASSIVITY_FRACTION * max(0.0, min(lows))
+    return PASSIVITY_FRACTION * max(0.0, worst_re_z(controller, [sc.problem for sc in scen], ref_gains))
 
 
 def _reference_bandwidth(ref_cl: Any, controller: Controller, problem: Problem, ref_src: str) -> float:

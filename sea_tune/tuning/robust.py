@@ -38,7 +38,7 @@ from ..model.gains import Gains
 from ..status import Status
 from .check import Check
 from .formulation import Resolved, RunOptions, gains_at
-from .scenarios import BOX_KEYS, PASSIVITY_FRACTION, STABILITY_DELTA  # noqa: F401 - the robust settings, documented there
+from .scenarios import BOX_KEYS, STABILITY_DELTA
 
 #: the robust checks' requirements in words (the constraints' own words are theirs)
 CHECK_WORDS = {
