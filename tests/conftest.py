@@ -41,6 +41,13 @@ def umask():
 #: fast tier (the README's test command, ``-m "not acceptance"``) leaves out. Listed here, in one place, by node
 #: id prefix, so the tiers are visible at a glance; each has a shorter sibling in the fast tier named beside it.
 ACCEPTANCE = (
+    # the implementation-model twins of two noise-RMS tests, 10-12 s each (fast: their [ideal] siblings)
+    "tests/test_noise_rms.py::test_a_lifted_bound_first_does_not_drop_the_constraint_later[implementation]",
+    "tests/test_noise_rms.py::test_a_rebound_nlp_is_a_fresh_build_bit_for_bit[implementation]",
+    # a robust solve's report, 12 s (fast: test_analyze_report_on_the_default_problem)
+    "tests/test_report_cli.py::test_solve_report_on_the_default_problem",
+    # the CLI's unreachable scheduler, 11 s (fast: test_unreachable_scheduler_is_a_user_error_within_10_s)
+    "tests/test_fronts.py::test_cli_unreachable_scheduler_exits_2_and_writes_nothing",
     # the tuning notebook: three robust solves in a kernel, 17-26 s (fast: the other four notebooks)
     "tests/test_notebooks.py::test_notebook_executes_with_its_figures_in_under_a_minute[03-tuning]",
     # the robust default's study over 73 plants and the reference's feasibility in 18 scenarios for four
