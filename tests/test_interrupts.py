@@ -167,8 +167,36 @@ def _interpreter_start_s() -> float:
     return best
 
 
+def _startup_outcome(cmd: list[str], sig: int, ms: int, floor_ms: float) -> str | None:
+    """Send ``sig`` ``ms`` after spawning ``cmd``; None if the promise holds, else what broke it."""
+    p = subprocess.Popen([*cmd, "solve", "--controller", "cpid"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, preexec_fn=default_signals)
+    time.sleep(ms / 1000)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    lines = err.strip().splitlines()
+    if p.returncode in (CODES[sig], 0, 1) and "Traceback" not in err and len(lines) <= 1:
+        return None
+    # the interpreter's own start-up (site, .pth files) and the imports that run before console() can
+    # install a handler (module bodies, "in <module>"): no program can help those; a frame of a function
+    # of ours means a handler should have been there
+    ours = [ln for ln in lines if ln.strip().startswith(f'File "{ROOT / "sea_tune"}')]
+    if "Traceback" in err and all(ln.rstrip().endswith("in <module>") for ln in ours):
+        return None
+    if p.returncode == -sig and not err and ms < floor_ms:
+        return None
+    return f"{signal.Signals(sig).name} at {ms} ms: exit {p.returncode}, {len(lines)} line(s): {lines[-1:]}"
+
+
 def _startup_outcomes(delays_ms: list[int], runs: int) -> list[str]:
-    """Send each signal ``delays_ms`` after spawning the console script; the outcomes that break the promise."""
+    """Send each signal ``delays_ms`` after spawning the console script; the outcomes that break the promise.
+
+    A silent death by the signal is the interpreter's start-up, before any handler can exist, when it comes
+    within 1.5x a bare interpreter's start (+10 ms). That floor is measured on the machine's load of the
+    moment: a silent death past the floor measured at the start is measured again, and the same spawn is
+    repeated once under the new floor. A handler installed late fails both times; a load spike of a shared
+    machine (a fresh clone's CI ran into one at 40 ms) does not.
+    """
     script = Path(sys.executable).with_name("sea-tune")
     cmd = [str(script)] if script.exists() else [sys.executable, "-m", "sea_tune.cli"]
     floor_ms = 1000 * 1.5 * _interpreter_start_s() + 10
@@ -176,23 +204,13 @@ def _startup_outcomes(delays_ms: list[int], runs: int) -> list[str]:
     for sig in CODES:
         for ms in delays_ms:
             for _ in range(runs):
-                p = subprocess.Popen([*cmd, "solve", "--controller", "cpid"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True, preexec_fn=default_signals)
-                time.sleep(ms / 1000)
-                p.send_signal(sig)
-                _, err = p.communicate(timeout=60)
-                lines = err.strip().splitlines()
-                if p.returncode in (CODES[sig], 0, 1) and "Traceback" not in err and len(lines) <= 1:
-                    continue
-                # the interpreter's own start-up (site, .pth files) and the imports that run before console() can
-                # install a handler (module bodies, "in <module>"): no program can help those; a frame of a function
-                # of ours means a handler should have been there
-                ours = [ln for ln in lines if ln.strip().startswith(f'File "{ROOT / "sea_tune"}')]
-                if "Traceback" in err and all(ln.rstrip().endswith("in <module>") for ln in ours):
-                    continue
-                if p.returncode == -sig and not err and ms < floor_ms:
-                    continue
-                bad.append(f"{signal.Signals(sig).name} at {ms} ms: exit {p.returncode}, {len(lines)} line(s): {lines[-1:]}")
+                what = _startup_outcome(cmd, sig, ms, floor_ms)
+                if what is not None and "exit -" in what and ", 0 line(s)" in what:
+                    now_ms = 1000 * 1.5 * _interpreter_start_s() + 10
+                    again = _startup_outcome(cmd, sig, ms, max(floor_ms, now_ms))
+                    what = None if again is None else f"{what}; again (floor {now_ms:.0f} ms): {again}"
+                if what is not None:
+                    bad.append(what)
     return bad
 
 
