@@ -71,9 +71,23 @@ def test_bad_settling_input_exits_2_with_one_line(tmp_path, extra, word):
     assert r.returncode == 2 and len(lines) == 1 and word in lines[0], r.stderr
 
 
-def test_the_ideal_model_refuses_step_targets_naming_the_fix():
-    r = _cli("solve", "--ideal", "--overshoot-pct", "5")
-    assert r.returncode == 2 and "[implementation]" in r.stderr and "drop --ideal" in r.stderr
+def test_an_ideal_overshoot_bound_is_proved_and_confirmed_by_scipy(prob):
+    """On the ideal model the bound is posed by the exact discretisation of the continuous loop and proved; an
+    independent response (scipy.signal.step of H from the law's polynomials, 20000 points) agrees."""
+    from scipy import signal
+
+    ideal = load_problem(None).ideal()
+    res = solve(ideal, "cpid", TuneSpec(overshoot_pct=1.0))
+    assert res.status is Status.OPTIMAL, res.message
+    assert "overshoot" in res.binding
+    pr = next(c for c in json.loads(res.to_json())["checks"] if c["name"] == "overshoot")["step_proof"]
+    assert pr["certified"] and pr["overshoot_lower_pct"] <= pr["overshoot_upper_pct"] <= 1.0
+    cl = get_controller("cpid").closed_loop(ideal.plant, res.gains)
+    t = np.linspace(0.0, 0.5, 20001)
+    _, y = signal.step(signal.lti(cl.h_num[::-1], cl.h_den[::-1]), T=t)
+    yss = cl.h_num[0] / cl.h_den[0]
+    os_sim = 100 * (np.max(y) / yss - 1)
+    assert os_sim <= 1.0 and os_sim == pytest.approx(pr["overshoot_lower_pct"], abs=1e-4)
 
 
 # ----------------------------------------------------------------- the posed problem
@@ -94,26 +108,62 @@ def test_the_step_target_is_one_more_constraint_of_the_builders(prob):
     assert g["settling_time"][0] == pytest.approx(0.4) and g["rise_time"].tolist() == [0.02]
 
 
-def test_the_nlp_step_response_is_the_analysis_one(prob):
-    """The symbolic recursion (delta basis, ZOH plant, sub-grid) evaluated at a design equals the analysis' step."""
+def test_a_step_target_the_reference_misses_lifts_only_its_noise_budgets(prob):
+    """The default noise budgets are the reference's peaks: where the reference overshoots more than the bound
+    they are dropped (and said), the user's own stay, and a bound the reference meets keeps them."""
+    cpid = get_controller("cpid")
+    noise = [ConstraintKind.NOISE]
+
+    def budgets(r):
+        return {c.sensor: c.c for c in r.constraints if c.kind in noise}
+
+    os_ref = closed_loop(cpid, prob, resolve(prob, cpid, TuneSpec(robustness=0)).reference_gains).step_info().overshoot_pct
+    kept = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=os_ref + 1))
+    assert set(budgets(kept)) == {"torque", "motor_velocity"} and "misses the step target" not in kept.reference_source
+    lifted = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=5.0))
+    assert budgets(lifted) == {} and f"it overshoots {os_ref:.3g} % > 5 %" in lifted.reference_source
+    assert "tune.noise_asd_max" in lifted.reference_source
+    own = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=5.0, noise_asd_max={"motor_velocity": 0.01}))
+    assert list(budgets(own)) == ["motor_velocity"]
+    assert budgets(own)["motor_velocity"] == pytest.approx((0.01 / prob.sensors.sigma("motor_velocity")) ** 2)
+
+
+def _nlp_against_analysis(prob, terms_of, times: np.ndarray, knot_s: float | None) -> np.ndarray:
+    """The NLP's symbolic step at a cpid design, evaluated, against the analysis' step of the same loop."""
     import casadi as ca
 
-    from sea_tune.tuning.backends.ipopt.sampled_terms import SampledTerms
-    from sea_tune.tuning.backends.ipopt.step_terms import step_response
-
     ctrl = get_controller("cpid")
-    r = resolve(prob, ctrl, TuneSpec(robustness=0))
+    r = resolve(prob, ctrl, TuneSpec(robustness=0) if prob.implementation else TuneSpec())
     y = ca.SX.sym("y", len(r.free))
     flat = dict(r.fixed)
     flat.update({n: ca.exp(y[i]) for i, n in enumerate(r.free)})
-    times = np.concatenate([1e-3 * np.arange(1, 300), 1e-3 * (np.arange(80) + 0.37), [0.5123]])
-    ys, yss = step_response(SampledTerms(r, flat), times)
+    ys, yss = terms_of(r, flat).step(times, knot_s)
     vals = {"KPo": 0.8, "KIo": 4.0, "KDo": 0.02, "KPi": 2.8, "KIi": 6.5}
     f = ca.Function("f", [y], [ys, yss])
     yv, sv = (np.asarray(a).ravel() for a in f(np.log([vals[n] for n in r.free])))
     loop = closed_loop(ctrl, prob, gains_at(r, vals))
     assert sv[0] == pytest.approx(loop.step_system.dc_gain, rel=1e-12)
-    np.testing.assert_allclose(yv, loop.step_system.response(times), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(yv, loop.step_system.response(times), rtol=0, atol=1e-10 if knot_s else 1e-12)
+    return yv
+
+
+def test_the_nlp_step_response_is_the_analysis_one(prob):
+    """The symbolic recursion (delta basis, ZOH plant, sub-grid) evaluated at a design equals the analysis' step."""
+    from sea_tune.tuning.backends.ipopt.sampled_terms import SampledTerms
+
+    times = np.concatenate([1e-3 * np.arange(1, 300), 1e-3 * (np.arange(80) + 0.37), [0.5123]])
+    _nlp_against_analysis(prob, SampledTerms, times, None)
+
+
+def test_the_nlp_ideal_step_response_is_the_analysis_one(prob):
+    """The symbolic exact discretisation of the continuous loop (scaled Taylor exponentials, knots and off-knot
+    times) evaluated at a design equals the analysis' step response of the ideal loop."""
+    from sea_tune.tuning.backends.ipopt.terms import PolyTerms
+
+    knot = 7e-4
+    times = np.concatenate([knot * np.arange(0, 400), [0.01234, 0.2001]])
+    yv = _nlp_against_analysis(prob.ideal(), PolyTerms, times, knot)
+    assert np.ptp(yv) > 0.5  # a response, not a constant
 
 
 # ----------------------------------------------------------------- verification
@@ -210,20 +260,22 @@ def _solve_json(*args: str) -> tuple[int, dict]:
 
 
 def test_acceptance_five_percent_on_the_default_problem(prob, tmp_path):
-    """``sea-tune solve --controller cpid --overshoot-pct 5``: the default budgets (the reference's noise peaks)
-    allow about 8 % at best, so the default problem says which targets conflict; with the motor-velocity noise
-    budget lifted the same bound is optimal, proved, and confirmed by the independent simulation."""
+    """``sea-tune solve --controller cpid --overshoot-pct 5``: the reference overshoots 30 %, so its noise peaks
+    set no budget; the robust solve is optimal, proved, and confirmed by the independent simulation. Held to the
+    reference's motor-velocity noise peak, the same bound conflicts, and the message says with what."""
     rc, d = _solve_json("--overshoot-pct", "5")
-    assert rc == 1 and d["status"] == "infeasible"
-    assert "conflict" in d["message"] and "torque step overshoot <= 5 %" in d["message"]
-    rc, d = _solve_json("--overshoot-pct", "5", "--problem",
-                        _problem_with(tmp_path, "noise_asd_max = { motor_velocity = 1.0 }"))
     assert rc == 0 and d["status"] == "optimal", d["message"]
+    assert "misses the step target" in d["reference"]["source"]
     pr = next(c for c in d["checks"] if c["name"] == "overshoot")["step_proof"]
     assert pr["certified"] and pr["overshoot_upper_pct"] <= 5.0
     from sea_tune.tuning.result import TuneResult
 
     _confirm_by_simulation(prob, TuneResult.from_dict(d), 5.0, pr)
+    rc, d = _solve_json("--overshoot-pct", "5", "--problem",
+                        _problem_with(tmp_path, "noise_asd_max = { motor_velocity = 0.001623 }"))
+    assert rc == 1 and d["status"] == "infeasible"
+    assert "conflict" in d["message"] and "torque step overshoot <= 5 %" in d["message"]
+    assert "motor-velocity-noise ASD <= 0.001623" in d["message"]
 
 
 def test_acceptance_the_reference_cpid_refused_then_tuned_robustly(prob):

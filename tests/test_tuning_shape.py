@@ -33,8 +33,8 @@ def ideal():
 def test_resolved_is_frozen_and_every_constraint_has_a_kind(model):
     prob = st.default_problem()
     prob = prob.ideal() if model == "ideal" else prob
-    # the step targets are posed on the sampled loop only (refused on the ideal model, see test_step_tuning.py)
-    step = {"overshoot_pct": 20.0, "settling_time_ms": 300.0, "rise_time_ms": 60.0} if model == "implementation" else {}
+    # the step targets, on either model (the ideal loop's exact discretisation, see test_step_tuning.py)
+    step = {"overshoot_pct": 20.0, "settling_time_ms": 400.0, "rise_time_ms": 70.0}  # all met by the reference: its noise budgets stay
     r = resolve(prob, get_controller("pd"), dataclasses.replace(EVERYTHING, **step))
     with pytest.raises(dataclasses.FrozenInstanceError):
         r.free = ["KP"]  # type: ignore[misc]
@@ -42,9 +42,7 @@ def test_resolved_is_frozen_and_every_constraint_has_a_kind(model):
         RunOptions().start_part = (0, 2)  # type: ignore[misc]
     kinds = [c.kind for c in r.constraints]
     assert all(isinstance(k, ConstraintKind) for k in kinds)
-    step_kinds = {ConstraintKind.STEP_OVERSHOOT, ConstraintKind.STEP_SETTLING, ConstraintKind.STEP_RISE}
-    want = set(ConstraintKind) - (step_kinds if model == "ideal" else set())
-    assert set(kinds) == want  # the spec poses every kind once (a noise budget per sensor)
+    assert set(kinds) == set(ConstraintKind)  # the spec poses every kind once (a noise budget per sensor)
     for c in r.constraints:  # the names in the JSON output are the kinds' values
         assert c.name == (f"noise:{c.sensor}" if c.kind is ConstraintKind.NOISE else c.kind.value)
     assert set(ROW_BUILDERS) == set(ConstraintKind)

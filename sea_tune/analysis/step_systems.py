@@ -29,7 +29,7 @@ from ..model.implementation import DiscreteLaw
 from ..model.plant import Plant
 from .step import MAX_KNOTS, StepSystem, expm
 
-__all__ = ["SampledMatrices", "StepParts", "ideal_parts", "ideal_system", "plant_matrices", "sampled_matrices",
+__all__ = ["SampledMatrices", "StepParts", "canonical_form", "ideal_parts", "ideal_system", "plant_matrices", "sampled_matrices",
            "sampled_parts", "sampled_system"]
 
 #: knots the ideal loop's horizon aims at (its knot spacing is free: the recursion is exact)
@@ -42,7 +42,7 @@ def _scale(den: Sequence[float]) -> float:
     return abs(den[0] / den[-1]) ** (1.0 / n) if n > 0 and den[0] != 0 else 1.0
 
 
-def _canonical(num: Sequence[Any], den: Sequence[Any], w0: Any, zero: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+def canonical_form(num: Sequence[Any], den: Sequence[Any], w0: Any, zero: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
     """``(Ac, Bc, Cc, Dc)`` of ``num(s)/den(s)`` (ascending): controllable canonical form in ``sigma = s / w0``, in t.
 
     Generic in the number type (floats, or exact rationals with an exact ``w0``).
@@ -75,7 +75,7 @@ def ideal_system(h_num: Sequence[float], h_den: Sequence[float], dc_gain: float)
     """The continuous loop ``h_num(s) / h_den(s)`` (ascending) under a unit step, exact between knots."""
     den = _trim([float(c) for c in h_den])
     n = len(den) - 1
-    ac, bc, cc, dc = (np.asarray(x, float) for x in _canonical([float(c) for c in h_num], den, _scale(den), 0.0))
+    ac, bc, cc, dc = (np.asarray(x, float) for x in canonical_form([float(c) for c in h_num], den, _scale(den), 0.0))
     poles = np.linalg.eigvals(ac) if n else np.zeros(0)
     slow = float(np.min(-poles.real)) if n else 1.0
     fast = float(np.max(np.abs(poles))) if n else 1.0
@@ -120,7 +120,7 @@ def ideal_parts(h_num: Sequence[Any], h_den: Sequence[Any], sys: StepSystem) -> 
     """:func:`ideal_system`'s realisation in exact rationals (``h_num``, ``h_den`` exact), at ``sys``'s scale and knots."""
     den = _trim(h_den)
     w0 = Q(_scale([float(c) for c in den]))
-    ac, bc, cc, dc = _canonical(list(h_num), den, w0, Q(0))
+    ac, bc, cc, dc = canonical_form(list(h_num), den, w0, Q(0))
     return StepParts(ac, bc, cc, dc, np.eye(len(den) - 1), Q(sys.h), None, None)
 
 

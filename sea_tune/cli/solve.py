@@ -21,7 +21,7 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
                     help="relative model error the design must survive, 0.1 is +-10 %% inertia, damping and stiffness "
                          "(overrides tune.robustness; default 0.1 on the implementation model; 0: the nominal design)")
     so.add_argument("--overshoot-pct", metavar="P", type=float,
-                    help="bound the torque step's overshoot to P %% of its final value, proved on the sampled loop "
+                    help="bound the torque step's overshoot to P %% of its final value, proved on the loop of the model in use "
                          "(overrides tune.overshoot_pct)")
     so.add_argument("--ideal", action="store_true",
                     help="tune on the ideal continuous model of the paper's Section 3 (ignore the problem's [implementation] table)")

@@ -147,6 +147,9 @@ class Constraint:
     times_s : tuple of float, optional
         The initial time grid (s) of a step-response constraint (:data:`STEP_KINDS`);
         its band fields are then unused (0).
+    knot_s : float, optional
+        The knot spacing (s) of the NLP's step recursion: the sampling period on the
+        sampled loop; on the ideal loop a fraction of the reference's peak time.
     """
 
     kind: ConstraintKind
@@ -161,6 +164,7 @@ class Constraint:
     extra_b: tuple[Any, ...] | str | None = None
     sensor: str | None = None
     times_s: tuple[float, ...] | None = None
+    knot_s: float | None = None
 
     @property
     def timed(self) -> bool:

@@ -37,7 +37,7 @@ from ..units import TWO_PI
 from .constraints import Constraint, ConstraintKind, x_polys
 from .scenarios import PASSIVITY_FRACTION, STABILITY_DELTA, Scenario, robustness_of, scenarios_of
 from .spec import ALPHA_KEYS, TuneSpec, check_free, default_bounds
-from .step_targets import step_constraints
+from .step_targets import reference_misses, step_constraints
 from .tolerances import TOLERANCES
 
 REF_RTOL = TOLERANCES.reference
@@ -159,6 +159,8 @@ class _Posing:
     robustness: float = 0.0
     #: Re Z >= this on the certified band in every scenario, N m s/rad
     passivity_floor: float = 0.0
+    #: the reference misses a step target: its noise peaks set no default budget (:func:`.step_targets.reference_misses`)
+    lift_noise: bool = False
 
     @property
     def below(self) -> str:
@@ -201,13 +203,14 @@ def _resonance_peak(ps: _Posing) -> list[Constraint]:
 
 
 def _noise_budgets(ps: _Posing) -> list[Constraint]:
-    """One ASD budget per sensor: the spec's, else the reference's peak (a sensor it does not feed back sets none)."""
+    """One ASD budget per sensor: the spec's, else the reference's peak (a sensor it does not feed back sets none;
+    none either where the reference misses a step target of the spec)."""
     cons = []
     budgets = dict(ps.spec.noise_asd_max or {})
     for s in ps.controller.sensors:
         sigma = ps.problem.sensors.sigma(s)
         pk, _ = peak_numeric(ps.ref_cl.T[s], ps.top) if ps.sampled else peak_gain(ps.ref_cl.T[s])
-        if s not in budgets and pk > 0:
+        if s not in budgets and pk > 0 and not ps.lift_noise:
             budgets[s] = pk * sigma * (1 + REF_RTOL)
         if s in budgets:
             b = budgets[s]
@@ -310,7 +313,12 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     lo_bw, hi_bw, bw_words, omega0 = _bandwidth_window(bw, spec.bandwidth_rtol)
     rob = robustness_of(problem, spec)
     floor = _passivity_floor(controller, scen, ref_gains) if rob > 0 and spec.passive else 0.0
-    ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen, rob, floor)
+    missed = reference_misses(spec, ref_cl)
+    if missed:
+        ref_src += (f"; it misses the step target ({'; '.join(missed)}), so its noise peaks set no budget "
+                    "(bound the noise with tune.noise_asd_max)")
+    ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen, rob, floor,
+                 bool(missed))
     cons = [c for build in CONSTRAINT_BUILDERS for c in build(ps)]
 
     f0 = omega0 / TWO_PI

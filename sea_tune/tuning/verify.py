@@ -27,6 +27,7 @@ from .check import Check, Verification, verify_integral
 from .constraints import Constraint, x_polys
 from .formulation import Resolved, by_model
 from .verify_sampled import SampledVerification
+from .verify_step import step_check
 
 
 def verify(con: Constraint, xp_exact: Mapping[str, Poly]) -> Check:
@@ -92,7 +93,9 @@ class ExactVerification(Verification):
         cl = r.controller.closed_loop(r.problem.plant, gains, exact=True)
         stable = is_hurwitz(cl.h_den)
         xp = x_polys(cl, r.controller.sensors)
-        checks = [verify_integral(c, r, gains) if c.integral else verify(c, xp) for c in r.constraints if not c.equality]
+        loop = build_closed_loop(r.controller, r.problem, gains) if any(c.timed for c in r.constraints) else None
+        checks = [step_check(c, r, loop) if c.timed else verify_integral(c, r, gains) if c.integral else verify(c, xp)
+                  for c in r.constraints if not c.equality]  # a step target: screened, then proved (prove_step)
         return checks, stable
 
     def certify(self, r: Resolved, gains: Gains) -> tuple[Any, Any]:

@@ -147,6 +147,12 @@ class SampledTerms(Terms):
             ref = {"H": (CPair(X[:, c0], X[:, c0 + 1]), CPair(X[:, c0 + 2], X[:, c0 + 3]))}
         return sampled_quantities(fr, (dc[0].re, dc[1].re), CPair.conj, ref)
 
+    def step(self, times: np.ndarray, knot_s: float) -> tuple[Any, Any]:
+        """The nominal sampled loop's step (its knots are the samples, whatever ``knot_s`` says)."""
+        from .step_terms import step_response
+
+        return step_response(self, times)
+
     def blocks(self, con: Constraint) -> int:
         return len(self.scen) if con.every_scenario else 1
 

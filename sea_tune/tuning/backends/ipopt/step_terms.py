@@ -10,22 +10,33 @@ Gamma(s) m_k``, ``m_k`` the held command, with ``Phi(s)``, ``Gamma(s)``
 numeric for each distinct offset ``s`` of the grid. Every row is the ratio
 ``y(t) / y_ss`` with ``y_ss`` the loop's symbolic DC gain (``H`` at ``z = 1``,
 as the frequency rows take it), against the constraint's bound ``c``.
+
+The ideal loop's step (:func:`ideal_step_response`) is the analysis' construction
+too (:func:`~sea_tune.analysis.step_systems.ideal_system`): ``H`` in controllable
+canonical form, symbolic, discretised exactly under the constant step at the
+constraint's knot spacing, ``[Phi Gamma] = exp([[A, B], [0, 0]] h)`` by
+scaling and squaring a Taylor series (:func:`expm_sx`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from ....analysis.step import expm
-from ....analysis.step_systems import plant_matrices, sampled_matrices
+from ....analysis.step_systems import canonical_form, plant_matrices, sampled_matrices
 from ...constraints import Constraint, ConstraintKind
 from ...tolerances import TOLERANCES
 
 #: a time within this fraction of a sample of a sample instant is that sample (the grid's rounding)
 SNAP = 1e-9
+#: Taylor terms of :func:`expm_sx`, and the 1-norm its scaled argument has at the reference design: a gain
+#: change that grows the norm tenfold leaves the truncation below 1.25^15 / 15! = 2e-11
+TAYLOR_TERMS = 14
+TAYLOR_NORM = 0.125
 
 
 def _split(times: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -94,6 +105,83 @@ def step_response(terms: Any, times: np.ndarray) -> tuple[Any, Any]:
     return ca.vertcat(*ys), dc[0].re / dc[1].re
 
 
+def expm_sx(a: Any, squarings: int) -> Any:
+    """``exp(a)`` of a CasADi SX matrix: the Taylor series of ``a / 2^squarings``, squared back."""
+    import casadi as ca
+
+    x = a / float(2**squarings)
+    n = a.shape[0]
+    out, term = ca.SX.eye(n), ca.SX.eye(n)
+    for i in range(1, TAYLOR_TERMS + 1):
+        term = ca.mtimes(term, x) / float(i)
+        out = out + term
+    for _ in range(squarings):
+        out = ca.mtimes(out, out)
+    return out
+
+
+def _trim_sx(p: list[Any]) -> list[Any]:
+    """Drop structurally zero leading coefficients (ascending lists: the top)."""
+    import casadi as ca
+
+    out = list(p)
+    while len(out) > 1 and ca.SX(out[-1]).is_zero():
+        out.pop()
+    return out
+
+
+def _augmented(num: list[Any], den: list[Any], w0: float) -> Any:
+    """``[[A, B], [0, 0]]`` of ``num / den`` in :func:`~sea_tune.analysis.step_systems.canonical_form` form, and ``(C, D)``."""
+    import casadi as ca
+
+    ac, bc, cc, dc = canonical_form(num, den, w0, 0.0)
+    n = len(den) - 1
+    aug = ca.SX(n + 1, n + 1)
+    for (i, j), x in np.ndenumerate(ac):
+        if not (isinstance(x, (int, float)) and x == 0):
+            aug[i, j] = x
+    for i, x in enumerate(bc):
+        if not (isinstance(x, (int, float)) and x == 0):
+            aug[i, n] = x
+    return aug, ca.vertcat(*[ca.SX(x) for x in cc]) if n else ca.SX(0, 1), dc
+
+
+def ideal_step_response(terms: Any, times: np.ndarray, knot_s: float) -> tuple[Any, Any]:
+    """``(y, y_ss)`` of the ideal loop ``H = h_num / h_den`` (``terms`` a :class:`~.terms.PolyTerms`) at ``times`` (s).
+
+    Knots every ``knot_s``: ``x_{k+1} = Phi x_k + Gamma``, ``y = C x + D``; a time
+    between knots takes its offset's own ``exp``. The number of squarings is set
+    from the reference design's matrix so that its scaled 1-norm is :data:`TAYLOR_NORM`.
+    """
+    import casadi as ca
+
+    num, den = list(terms.cl.h_num), _trim_sx(list(terms.cl.h_den))
+    w0 = float(terms.omega0)
+    aug, cc, dc = _augmented(num, den, w0)
+    ref_num, ref_den = terms.reference_h()
+    ref_aug = np.asarray(canonical_form(ref_num, ref_den[: len(den)], w0, 0.0)[0], float)
+    norm = float(np.max(np.sum(np.abs(ref_aug), axis=0))) + 1.0 if ref_aug.size else 1.0
+    n = len(den) - 1
+
+    def step_matrix(h: float) -> Any:
+        return expm_sx(aug * h, max(0, math.ceil(math.log2(max(norm * h / TAYLOR_NORM, 1.0)))))
+
+    k, s = _split(times, knot_s)
+    e = step_matrix(knot_s)
+    phi, gam = e[:n, :n], e[:n, n]
+    x = ca.SX(n, 1)
+    states = []
+    for _ in range(int(k.max()) + 1 if k.size else 1):
+        states.append(x)
+        x = ca.mtimes(phi, x) + gam
+    offsets = {float(si): step_matrix(float(si)) for si in np.unique(s) if si > 0}
+    ys = []
+    for ki, si in zip(k, s):
+        xs = states[ki] if si == 0 else ca.mtimes(offsets[float(si)][:n, :n], states[ki]) + offsets[float(si)][:n, n]
+        ys.append(ca.dot(cc, xs) + dc if n else ca.SX(dc))
+    return ca.vertcat(*ys), num[0] / den[0]
+
+
 def step_row(gi: int, con: Constraint, terms: Any, grids: Mapping[str, np.ndarray], acc: Any, r: Any) -> tuple[Any, float, float, Any]:
     """A step constraint's rows on its time grid: ``(expr, lower, upper, probe)`` as the frequency rows give them.
 
@@ -105,7 +193,7 @@ def step_row(gi: int, con: Constraint, terms: Any, grids: Mapping[str, np.ndarra
 
     strict = TOLERANCES.grid_strict
     inner = max(strict, TOLERANCES.step_margin)  # the sub-grid's inter-sample excess (see Tolerances)
-    y, yss = step_response(terms, np.asarray(grids[con.name], float))
+    y, yss = terms.step(np.asarray(grids[con.name], float), con.knot_s)
     ratio = y / yss
     c = acc.cpar[gi]
     if con.kind is ConstraintKind.STEP_OVERSHOOT:

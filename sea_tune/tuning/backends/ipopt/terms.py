@@ -55,6 +55,11 @@ class Terms(ABC):
         """How many blocks of rows ``con`` has per grid point: one per scenario it is evaluated in."""
         return 1
 
+    @abstractmethod
+    def step(self, times: np.ndarray, knot_s: float) -> tuple[Any, Any]:
+        """``(y, y_ss)``: the nominal loop's torque at ``times`` (s) after a unit step of ``tau_d``, and its final
+        value, on knots ``knot_s`` apart (:mod:`.step_terms`)."""
+
 
 def _limit_at_zero(a: Sequence[Any], b: Sequence[Any]) -> Any | None:
     """``lim_{x->0} a(x)/b(x)`` when both start at the same power of x, else None."""
@@ -77,6 +82,9 @@ class PolyTerms(Terms):
     def __init__(self, r: Resolved, flat: Mapping[str, Any]) -> None:
         plant, ctrl = r.problem.plant, r.controller
         law = ctrl.law(plant, ctrl.nest(flat))
+        self.r = r
+        # the step rows' matrix exponentials make the exact Hessian dearer to build than its iterations save
+        self.exact_hessian = not any(c.timed for c in r.constraints)
         self.cl = closed_loop_polys(law, plant.inertia, plant.damping, plant.stiffness)
         self.xp = x_polys(self.cl, ctrl.sensors)
         self.omega0 = r.omega0
@@ -105,6 +113,18 @@ class PolyTerms(Terms):
         char = [c * self.omega0**i for i, c in enumerate(self.cl.char)]
         monic = [c / char[-1] for c in char]
         return routh_column(monic)[1:]
+
+    def reference_h(self) -> tuple[list[float], list[float]]:
+        """The reference design's ``(h_num, h_den)``, floats: it scales the step recursion's matrix exponentials."""
+        plant, ctrl = self.r.problem.plant, self.r.controller
+        law = ctrl.law(plant, ctrl.nest(self.r.reference_gains.as_dict()))
+        cl = closed_loop_polys(law, plant.inertia, plant.damping, plant.stiffness)
+        return [float(c) for c in cl.h_num], [float(c) for c in cl.h_den]
+
+    def step(self, times: np.ndarray, knot_s: float) -> tuple[Any, Any]:
+        from .step_terms import ideal_step_response
+
+        return ideal_step_response(self, times, knot_s)
 
     def objective(self, hz: np.ndarray, wt: np.ndarray) -> Any:
         """Weighted mean of 20 log10 |Z| at ``hz`` (weights ``wt``)."""
