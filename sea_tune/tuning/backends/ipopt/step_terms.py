@@ -1,4 +1,4 @@
-"""The step-response rows of the NLP: the sampled loop's torque step, symbolic in the controller's coefficients.
+"""The step-response rows of the NLP: the torque step of either model's loop, symbolic in the controller's coefficients.
 
 The nominal loop's recursion at the samples is the analysis' own
 (:func:`~sea_tune.analysis.step_systems.sampled_matrices`: the plant with its
