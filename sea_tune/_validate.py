@@ -46,6 +46,7 @@ LIMITS: dict[str, Limit] = {
     "torque_asd": Limit(1e-12, 1e6, "N m", "noise-torque ASD"),
     "torque_rms": Limit(1e-12, 1e6, "N m", "noise-torque RMS"),
     "peak_db": Limit(0.0, 200.0, "dB", "resonance peak"),
+    "excess_db": Limit(-60.0, 60.0, "dB", "impedance excess over the reference"),
     "overshoot_pct": Limit(1e-6, 1000.0, "%", "step overshoot"),
     "step_time_ms": Limit(1e-3, 1e6, "ms", "step-response time"),
     "weight": Limit(0.0, 1e6, "", "weight"),

@@ -20,6 +20,9 @@ def add_arguments(so: argparse.ArgumentParser) -> None:
     so.add_argument("--robustness", metavar="E", type=float,
                     help="relative model error the design must survive, 0.1 is +-10 %% inertia, damping and stiffness "
                          "(overrides tune.robustness; default 0.1 on the implementation model; 0: the nominal design)")
+    so.add_argument("--objective", choices=("mean_db", "max_db"),
+                    help="minimise the mean of 20 log10 |Z| over log-frequency on the impedance band (mean_db, the "
+                         "default) or its worst value there (max_db); overrides tune.objective")
     so.add_argument("--overshoot-pct", metavar="P", type=float,
                     help="bound the torque step's overshoot to P %% of its final value, proved on the sampled loop "
                          "(overrides tune.overshoot_pct)")
@@ -67,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
         from ..tuning.scenarios import robustness_of
 
         robustness_of(prob, spec)  # a robustness the model cannot take is refused before any work
+    if args.objective is not None:
+        spec = replace(spec, objective=args.objective)
     if args.overshoot_pct is not None:
         spec = replace(spec, overshoot_pct=args.overshoot_pct)  # TuneSpec checks it: finite, positive, within its limit
     if args.bandwidth_hz is not None:

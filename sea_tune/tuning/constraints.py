@@ -37,6 +37,8 @@ class ConstraintKind(Enum):
     NOISE_RMS = "noise_rms"
     #: the tracking error |1 - H| on the tracking band
     TRACKING = "tracking"
+    #: |Z| <= c |Z_reference| on the impedance band (c = 10^(impedance_excess_db / 20), squared)
+    IMPEDANCE_EXCESS = "impedance_excess"
     #: Re Z >= 0 on the passivity band
     PASSIVITY = "passivity"
     #: Re Z >= margin on the margin band
@@ -90,8 +92,8 @@ def sampled_quantities(fr: Mapping[str, tuple[Any, Any]], dc: tuple[Any, Any], c
     ``fr`` is :func:`sea_tune.analysis.fractions.loop_fractions` output at some
     frequencies (any number type: numpy, arb series, CasADi pairs), ``dc`` the
     numerator and denominator of H at DC, ``conj`` the conjugation of that
-    type, ``ref`` the reference loop's fractions at the same frequencies (for
-    the tracking constraint). Each value's *real part* is the quantity (the
+    type, ``ref`` the reference loop's fractions at the same frequencies (its
+    H for the tracking constraint, its Z, where given, for the impedance excess). Each value's *real part* is the quantity (the
     imaginary parts of ``x conj x`` vanish). Everything is a product of entire
     functions: no division.
     """
@@ -117,6 +119,10 @@ def sampled_quantities(fr: Mapping[str, tuple[Any, Any]], dc: tuple[Any, Any], c
         re_ = rd - rn
         out["ref_e2n"] = re_ * conj(re_)
         out["ref_e2d"] = rd * conj(rd)
+        if "Z" in ref:
+            zn, zd = ref["Z"]
+            out["ref_zn2"] = zn * conj(zn)
+            out["ref_zd2"] = zd * conj(zd)
     return out
 
 
@@ -139,9 +145,9 @@ class Constraint:
         Band, Hz; ``lo_hz == hi_hz`` is a single frequency.
     extra_a, extra_b : tuple of float or str, optional
         Fixed polynomials (ascending, in x) multiplying ``a`` and ``b``: the
-        reference curve of a tracking constraint. For the sampled loop they
-        are the names ``"ref_e2d"`` and ``"ref_e2n"`` of
-        :func:`sampled_quantities` instead.
+        reference curve of a tracking constraint, the reference's ``|Z|^2`` of
+        an impedance excess. For the sampled loop they are names of
+        :func:`sampled_quantities` instead (``"ref_e2d"``, ``"ref_zd2"``, ...).
     sensor : str, optional
         The sensor of a :attr:`ConstraintKind.NOISE` constraint.
     times_s : tuple of float, optional
@@ -172,6 +178,12 @@ class Constraint:
     def name(self) -> str:
         """Identifier used in ``binding``, in checks and in conflict reports (``noise:<sensor>`` for a noise budget)."""
         return f"noise:{self.sensor}" if self.kind is ConstraintKind.NOISE else self.kind.value
+
+    @property
+    def uses_reference_z(self) -> bool:
+        """Compares |Z| with the reference design's (:attr:`ConstraintKind.IMPEDANCE_EXCESS`): the sampled loop's
+        reference data are that design's, not the torque-transfer budgets' (an add-on's inner loop)."""
+        return self.kind is ConstraintKind.IMPEDANCE_EXCESS
 
     @property
     def passivity_like(self) -> bool:

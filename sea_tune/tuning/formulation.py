@@ -243,6 +243,23 @@ def _tracking(ps: _Posing) -> list[Constraint]:
     return []
 
 
+def _impedance_excess(ps: _Posing) -> list[Constraint]:
+    """|Z| <= 10^(e/20) |Z_reference| on the impedance band: ``tune.impedance_excess_db``, by default 0 dB in a robust
+    solve and none in a nominal one (whose optima it must not move); ``false``: none."""
+    e = ps.spec.impedance_excess_db if ps.spec.impedance_excess_db is not None else (0.0 if ps.robustness > 0 else False)
+    if e is False:
+        return []
+    lo, hi = ps.spec.impedance_band_hz or ps.problem.analysis.impedance_band_hz
+    hi = min(hi, ps.top)
+    if ps.sampled:
+        extra_a, extra_b = "ref_zd2", "ref_zn2"
+    else:
+        rp = x_polys(ps.controller.closed_loop(ps.problem.plant, ps.ref_gains, exact=True), ps.controller.sensors)
+        extra_a, extra_b = tuple(rp["zd2"]), tuple(rp["zn2"])
+    words = f"|Z| at most {e:g} dB above the reference's on {lo:g}-{hi:g} Hz, tune.impedance_excess_db"
+    return [Constraint(ConstraintKind.IMPEDANCE_EXCESS, words, "zn2", "zd2", 10 ** (e / 10), "<=", lo, hi, extra_a=extra_a, extra_b=extra_b)]
+
+
 def _passivity(ps: _Posing) -> list[Constraint]:
     if not ps.spec.passive:
         return []
@@ -280,7 +297,7 @@ def _step(ps: _Posing) -> list[Constraint]:
 
 #: every requirement's builder, in the order of the constraints (and of their input errors)
 CONSTRAINT_BUILDERS: tuple[Callable[[_Posing], list[Constraint]], ...] = (
-    _bandwidth, _resonance_peak, _noise_budgets, _noise_rms, _tracking, _passivity, _passivity_margin, _delay_margin, _step,
+    _bandwidth, _resonance_peak, _noise_budgets, _noise_rms, _tracking, _impedance_excess, _passivity, _passivity_margin, _delay_margin, _step,
 )
 
 
@@ -439,16 +456,26 @@ def gains_at(r: Resolved, values: Mapping[str, float]) -> Gains:
     return r.controller.gains_from_dict(flat)
 
 
+def max_nodes(r: Resolved) -> np.ndarray:
+    """The nodes (Hz) of ``tune.objective = "max_db"``: the mean's nodes and the impedance band's two ends."""
+    return np.unique(np.concatenate([r.objective_hz, r.spec.impedance_band_hz or r.problem.analysis.impedance_band_hz]))
+
+
 def objective_parts(r: Resolved, gains: Gains) -> dict[str, float]:
     """The objective's parts at ``gains`` on the problem's model (floating point).
 
     ``impedance_db`` is the mean of 20 log10 |Z| over log-frequency on the
-    impedance band (the report's ``impedance_db_mean`` on the same band);
-    ``noise_penalty`` is ``noise_weight`` times the sum over sensors of their
-    mean noise PSD relative to the reference's (0 without a weight).
+    impedance band (the report's ``impedance_db_mean`` on the same band), or
+    with ``tune.objective = "max_db"`` ``impedance_db_max``, its largest value
+    on :func:`max_nodes`; ``noise_penalty`` is ``noise_weight`` times the sum
+    over sensors of their mean noise PSD relative to the reference's (0
+    without a weight).
     """
     cl = closed_loop(r.controller, r.problem, gains)
-    parts = {"impedance_db": float(np.sum(r.objective_w * 20 * np.log10(cl.Z.mag(TWO_PI * r.objective_hz)))), "noise_penalty": 0.0}
+    if r.spec.objective == "max_db":
+        parts = {"impedance_db_max": float(np.max(20 * np.log10(cl.Z.mag(TWO_PI * max_nodes(r))))), "noise_penalty": 0.0}
+    else:
+        parts = {"impedance_db": float(np.sum(r.objective_w * 20 * np.log10(cl.Z.mag(TWO_PI * r.objective_hz)))), "noise_penalty": 0.0}
     if r.spec.noise_weight > 0:
         pen = sum(float(np.sum(r.penalty_w * (cl.T[s].mag(TWO_PI * r.penalty_hz) * sigma) ** 2)) / ref for s, (sigma, ref) in r.noise_ref.items())
         parts["noise_penalty"] = r.spec.noise_weight * pen

@@ -243,5 +243,10 @@ def impedance_excess(r: Resolved, gains: Gains) -> dict[str, Any]:
     ref = closed_loop(r.controller, r.problem, r.reference_gains).Z.mag(w)
     excess = 20 * np.log10(tuned / ref)
     i = int(np.argmax(excess))
-    return {"max_db": float(excess[i]), "at_hz": float(f[i]), "band_hz": [float(lo), float(hi)],
-            "how": "20 log10 (|Z| / |Z_reference|), the largest on a dense grid of the impedance band"}
+    out = {"max_db": float(excess[i]), "at_hz": float(f[i]), "band_hz": [float(lo), float(hi)],
+           "how": "20 log10 (|Z| / |Z_reference|), the largest on a dense grid of the impedance band"}
+    posed = next((c for c in r.constraints if c.uses_reference_z), None)
+    if posed is not None:  # tune.impedance_excess_db: a constraint, proved on its band like every other
+        out["bound_db"] = float(r.spec.impedance_excess_db or 0.0)  # the default in a robust solve: 0 dB
+        out["within_bound"] = bool(excess[i] <= out["bound_db"] + 1e-9)
+    return out

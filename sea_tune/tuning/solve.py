@@ -256,13 +256,15 @@ def _diagnosis_words(r: Resolved, d: Infeasibility) -> tuple[Status, str]:
             at_bounds.append(f"{n} at its upper bound {hi:g}")
         elif abs(x - math.log(lo)) < 1e-6:
             at_bounds.append(f"{n} at its lower bound {lo:g}")
+    parts += _excess_partner(r, d, worst)
     msg = "infeasible: these targets conflict and cannot all be met: " + "; ".join(parts) + "."
     msg += _partners(r, d, worst)
     if at_bounds:
         msg += " At the least-violating point " + ", ".join(at_bounds) + " (widen tune.bounds if that is allowed)."
+    excess = " or tune.impedance_excess_db" if any(c.uses_reference_z for c in r.constraints) else ""
     msg += (" Relax one of them: move tune.bandwidth_hz, or raise tune.noise_asd_max, tune.resonance_peak_db, "
-            "tune.noise_rms_max or tune.tracking_error_max" + (", tune.overshoot_pct, tune.settling_time_ms or tune.rise_time_ms"
-                                                              if any(c.timed for c in r.constraints) else "") + ", or free more gains.")
+            "tune.noise_rms_max or tune.tracking_error_max" + excess + (", tune.overshoot_pct, tune.settling_time_ms or tune.rise_time_ms"
+                                                                       if any(c.timed for c in r.constraints) else "") + ", or free more gains.")
     if r.robustness > 0:
         msg += (f" The design must also hold at every corner of +-{100 * r.robustness:g} % inertia, damping and stiffness; "
                 "a smaller tune.robustness (--robustness; 0 is the nominal design) relaxes that.")
@@ -285,6 +287,19 @@ def _partners(r: Resolved, d: Infeasibility, worst: list[str]) -> str:
             + "; ".join(words[n] for n in names) + ".") if names else ""
 
 
+def _excess_partner(r: Resolved, d: Infeasibility, worst: list[str]) -> list[str]:
+    """The impedance excess, when the least-violating design meets it only at its bound (within 0.01 dB): then it is
+    the other side of the conflict, though the elastic problem put all the violation on the targets it names."""
+    con = next((c for c in r.constraints if c.uses_reference_z), None)
+    if con is None or con.name in worst:
+        return []
+    ex = impedance_excess(r, gains_at(r, values_from_log(r, np.array(d.log_values))))
+    bound = 10 * math.log10(con.c)
+    if ex["max_db"] < bound - 0.01:
+        return []
+    return [f"{con.words} (at its bound in the closest design: {ex['max_db']:.3g} dB at {ex['at_hz']:.3g} Hz)"]
+
+
 def _failing_scenario(c: Constraint, reps: list[tuple[str, LoopSummary]]) -> tuple[str, LoopSummary | None]:
     """The scenario to quote for ``c``: the one where a constraint posed in every scenario does worst (its
     lowest min Re Z), else the nominal one; with its name in words unless it is the nominal one."""
@@ -305,6 +320,8 @@ def _achieved(c: Constraint, rep: LoopSummary | None, slack: float) -> str:
             return f"the closest design has {rep.noise_asd_peak[c.sensor]['asd']:.4g} N m"
         if c.kind is ConstraintKind.NOISE_RMS:
             return f"the closest design has {total_noise_rms(rep.noise_rms):.4g} N m RMS"
+        if c.kind is ConstraintKind.IMPEDANCE_EXCESS:  # the slack is on |Z / Z_ref|^2 over its bound
+            return f"the closest design's |Z| exceeds it by {10 * math.log10(1 + max(slack, 0.0)):.3g} dB"
         if c.kind is ConstraintKind.PASSIVITY:
             return f"the closest design has min Re Z = {rep.min_re_z:.3g} N m s/rad at {rep.min_re_z_hz:.3g} Hz"
         st = rep.step or {}

@@ -25,6 +25,8 @@ from ..model.problem import Problem
 
 METHODS = ("auto", "nlp", "convex")
 BUDGETS = ("reference", "problem")
+#: tune.objective: the mean of 20 log10 |Z| over log-frequency on the impedance band, or its worst value there
+OBJECTIVES = ("mean_db", "max_db")
 #: the keys of tune.scenarios: whole samples of delay, and relative plant errors
 SCENARIO_KEYS = ("delay_samples", "inertia", "damping", "stiffness")
 #: the largest tune.robustness: a model error of +-50 % is a different actuator, not an error
@@ -123,6 +125,19 @@ class TuneSpec:
         (:func:`sea_tune.analysis.metrics.log_band_nodes`), Hz. Default: the
         problem's ``analysis.impedance_band_hz``, so that the objective and
         the report's ``impedance_db_mean`` are one figure.
+    objective : {"mean_db", "max_db"}
+        ``"mean_db"`` (default) minimises the mean of 20 log10 |Z| over
+        log-frequency on the impedance band; ``"max_db"`` its worst value on
+        the same nodes and the band's two ends (posed in the NLP with an
+        epigraph variable; the convex paths refuse it).
+    impedance_excess_db : float, optional
+        The tuned |Z| may exceed the reference design's by at most this many
+        dB anywhere in the impedance band (negative: it must lie that far
+        below the reference everywhere). Posed on the grid and proved like
+        every constraint. Default: 0 dB in a robust solve
+        (``robustness > 0``), none in a nominal one (``robustness = 0``, the
+        ideal model), so that nominal optima stay what they were; ``false``
+        poses none.
     grid_per_decade : int
         Density of the constraint grid (log-spaced, 1e-3 to 1e2 times the bandwidth).
     multistart : int
@@ -204,6 +219,8 @@ class TuneSpec:
     tracking_error_max: float | str | None = "reference"
     tracking_band_hz: float = 1.0
     impedance_band_hz: tuple[float, float] | None = None
+    objective: str = "mean_db"
+    impedance_excess_db: float | bool | None = None
     grid_per_decade: int = 16
     multistart: int = 4
     seed: int = 0
@@ -278,13 +295,19 @@ class TuneSpec:
         object.__setattr__(self, "noise_weight", v.nonnegative("tune.noise_weight", self.noise_weight, limit="weight"))
 
     def _check_bands(self) -> None:
-        """Tracking and impedance bands."""
+        """Tracking and impedance bands, the objective and the impedance excess."""
         t = self.tracking_error_max
         if t is not None and t != "reference":
             object.__setattr__(self, "tracking_error_max", v.positive("tune.tracking_error_max", t, 'or "reference"', limit="tracking_error"))
         object.__setattr__(self, "tracking_band_hz", v.positive("tune.tracking_band_hz", self.tracking_band_hz, limit="frequency"))
         if self.impedance_band_hz is not None:
             object.__setattr__(self, "impedance_band_hz", v.band("tune.impedance_band_hz", self.impedance_band_hz))
+        if not isinstance(self.objective, str) or self.objective not in OBJECTIVES:
+            raise ParameterError(f"tune.objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        if self.impedance_excess_db is not None and self.impedance_excess_db is not False:  # false: no such constraint
+            object.__setattr__(self, "impedance_excess_db", v.real("tune.impedance_excess_db", self.impedance_excess_db,
+                                                                   "give dB over the reference's |Z|, e.g. 0, or false for none",
+                                                                   limit="excess_db"))
 
     def _check_search(self) -> None:
         """Grid, starts, cuts, seed, method, budgets, delay margin and scenarios."""

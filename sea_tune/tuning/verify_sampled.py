@@ -41,10 +41,10 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     """
     loops = [SampledLoop(r.controller, sc.problem, gains) for sc in r.scenarios]
     stable = all(lp.stable for lp in loops)
-    ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
+    refs = _references(r)
     cons = [c for c in r.constraints if not c.equality and not c.integral and not c.timed]
     targets = {c.name: (loops if c.every_scenario else loops[:1]) for c in cons}
-    screens = {c.name: [_screen(c, lp, ref) for lp in targets[c.name]] for c in cons}
+    screens = {c.name: [_screen(c, lp, refs(c)) for lp in targets[c.name]] for c in cons}
     checks = [_merge(c.name, screens[c.name]) for c in cons]
     checks += [verify_integral(c, r, gains, loops[0]) for c in r.constraints if c.integral]
     steps = {c.name: c for c in r.constraints if c.timed}  # on the nominal loop; screened here, proved below
@@ -57,7 +57,7 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
         return checks, stable
     out = []
     for c in cons:
-        proofs = [verify_sampled(c, lp, ref, screen=sc) for lp, sc in zip(targets[c.name], screens[c.name])]
+        proofs = [verify_sampled(c, lp, refs(c), screen=sc) for lp, sc in zip(targets[c.name], screens[c.name])]
         out.append(_merge(c.name, proofs))
     if r.float32 and all(c.ok for c in out):  # the gains the firmware holds, proved again (only for an answer)
         checks.append(float32_check(r, gains))
@@ -65,16 +65,25 @@ def check_sampled(r: Resolved, gains: Gains) -> tuple[list[Check], bool]:
     return out + rest, stable
 
 
+def _references(r: Resolved) -> Any:
+    """Each constraint's reference loop: the torque-transfer budgets' design (tracking), or for the impedance excess
+    the reference design itself (they differ where only an add-on moves)."""
+    ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
+    same = r.tracking_gains is None or r.tracking_gains == r.reference_gains
+    zref = ref if same or not any(c.uses_reference_z for c in r.constraints) else SampledLoop(r.controller, r.problem, r.reference_gains)
+    return lambda c: zref if c.uses_reference_z else ref
+
+
 def screen_binding(r: Resolved, gains: Gains, tol: float = 1e-3) -> list[str]:
     """The constraints met within ``tol`` (normalised slack) on the float screens of the nominal loop, no proofs:
     at the least-violating design of an infeasible problem, the targets the violated one conflicts with."""
     loop = SampledLoop(r.controller, r.problem, gains)
-    ref = SampledLoop(r.controller, r.problem, r.tracking_gains or r.reference_gains)
+    refs = _references(r)
     out = []
     for c in r.constraints:
         if c.equality or c.integral:
             continue
-        chk = step_check(c, r, loop, prove=False) if c.timed else _screen(c, loop, ref)
+        chk = step_check(c, r, loop, prove=False) if c.timed else _screen(c, loop, refs(c))
         if chk.slack <= tol:  # at its bound, or (by the elastic slack's rounding) a hair over it
             out.append(c.name)
     return out

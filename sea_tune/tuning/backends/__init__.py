@@ -11,7 +11,7 @@ from __future__ import annotations
 from ...errors import ParameterError
 from ..formulation import Resolved
 from .base import Backend, BackendResult, Session
-from .clarabel import ClarabelAlpha, ClarabelCpidOuter, poses_everything
+from .clarabel import ClarabelAlpha, ClarabelCpidOuter, poses_everything, unposed
 from .ipopt import IpoptNLP
 
 #: Every backend by name.
@@ -43,10 +43,7 @@ def choose(r: Resolved) -> list[Backend]:
     family = [b for b in applicable if b.method == method]
     if not family:
         if method == "convex" and not poses_everything(r):
-            raise ParameterError(
-                'tune.method = "convex" poses neither tune.noise_weight nor tune.noise_rms_max; use method "nlp" '
-                'or "auto", or drop them'
-            )
+            raise ParameterError(f'tune.method = "convex" poses {unposed(r)}; use method "nlp" or "auto", or drop them')
         if not any(b.method == method for b in posed):
             models = sorted({m for b in BACKENDS.values() if b.method == method for m in b.models})
             raise ParameterError(

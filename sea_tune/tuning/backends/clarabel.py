@@ -167,8 +167,20 @@ class ClarabelAlpha(Backend):
 
 
 def poses_everything(r: Resolved) -> bool:
-    """Whether the convex formulations pose all of ``r``: they have no noise penalty and no RMS bound."""
-    return r.spec.noise_weight == 0 and not any(c.integral for c in r.constraints)
+    """Whether the convex formulations pose all of ``r``: they have no noise penalty and no RMS bound, only the mean
+    objective and no impedance excess (:func:`unposed`)."""
+    return not unposed(r)
+
+
+def unposed(r: Resolved) -> str:
+    """What of ``r`` the convex formulations do not pose, in words for the refusal ("" if nothing)."""
+    if r.spec.noise_weight != 0 or any(c.integral for c in r.constraints):
+        return "neither tune.noise_weight nor tune.noise_rms_max"
+    if r.spec.objective != "mean_db":
+        return f'no tune.objective but "mean_db" (got "{r.spec.objective}")'
+    if any(c.uses_reference_z for c in r.constraints):
+        return "no tune.impedance_excess_db"
+    return ""
 
 
 def _back_off(alpha: float, a: list[Any], b: list[Any], lo: float) -> float:

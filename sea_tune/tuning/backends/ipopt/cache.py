@@ -45,7 +45,7 @@ def structure_key(r: Resolved, grids: Mapping[str, np.ndarray], elastic: bool, s
     parts = (elastic, type(r.controller).__module__, type(r.controller).__qualname__, r.controller.name, repr(r.problem), [repr(sc.problem) for sc in r.scenarios], r.free, r.fixed, r.bounds,
              r.omega0, repr(r.reference_gains), repr(r.tracking_gains), cons, {k: np.asarray(g).size for k, g in grids.items()},
              {c.name: np.asarray(grids[c.name], float) for c in r.constraints if c.timed and c.name in grids},  # step rows: their times are the graph
-             r.objective_hz, r.objective_w, r.spec.noise_weight > 0, r.penalty_hz, r.penalty_w, r.noise_ref, r.rms_hz, r.rms_w, r.stability_delta, settings)
+             r.objective_hz, r.objective_w, r.spec.objective, r.spec.noise_weight > 0, r.penalty_hz, r.penalty_w, r.noise_ref, r.rms_hz, r.rms_w, r.stability_delta, settings)
     return hashlib.sha256(repr(_digest(parts)).encode()).hexdigest()
 
 

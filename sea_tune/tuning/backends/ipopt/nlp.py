@@ -25,7 +25,7 @@ import numpy as np
 
 from ....status import Status
 from ...constraints import Constraint, ConstraintKind
-from ...formulation import Resolved, by_model
+from ...formulation import Resolved, by_model, max_nodes
 from ...tolerances import TOLERANCES
 from .sampled_terms import SampledTerms
 from .settings import DEFAULT_SETTINGS, IpoptSettings
@@ -183,6 +183,7 @@ ROW_BUILDERS: dict[ConstraintKind, Callable[..., Row]] = {
     ConstraintKind.NOISE: _ratio_row,
     ConstraintKind.NOISE_RMS: _integral_row,
     ConstraintKind.TRACKING: _ratio_row,
+    ConstraintKind.IMPEDANCE_EXCESS: _ratio_row,
     ConstraintKind.PASSIVITY: _passivity_row,
     ConstraintKind.PASSIVITY_MARGIN: _passivity_row,
     ConstraintKind.STEP_OVERSHOOT: step_row,  # on a time grid, built into the graph (a cut rebuilds the NLP)
@@ -256,7 +257,16 @@ class TunerNLP:
         acc.lbg += [TOLERANCES.stability] * len(col)
         acc.ubg += [ca.inf] * len(col)
         acc.group_names += ["stability"] * len(col)
-        f = self._objective(r, terms, wpar, acc)
+        #: with tune.objective = "max_db" (not in the elastic problem), the epigraph variable t after the log gains
+        self.epigraph = r.spec.objective == "max_db" and not elastic
+        self._worst_db = None
+        if self.epigraph:
+            t = ca.SX.sym("t_db")
+            imp = self._epigraph(r, terms, t, y, acc)
+            y = ca.vertcat(y, t)
+        else:
+            imp = terms.objective(np.asarray(r.objective_hz, float), r.objective_w)
+        f = self._objective(r, terms, imp, wpar, acc)
         if elastic:
             f = ca.sum1(slack)
             y = ca.vertcat(y, slack)
@@ -288,9 +298,9 @@ class TunerNLP:
                 expr = ca.vertcat(expr, lim / acc.cpar[gi] - 1.0)
         _append_rows(gi, con, expr, lo, hi, terms.blocks(con), acc, self.elastic)
 
-    def _objective(self, r: Resolved, terms: Terms, wpar: Any, acc: _Rows) -> Any:
-        """The mean log |Z| and, with a noise weight, its penalty (the parts of formulation.objective_parts, on the same nodes)."""
-        f = terms.objective(np.asarray(r.objective_hz, float), r.objective_w)
+    def _objective(self, r: Resolved, terms: Terms, f: Any, wpar: Any, acc: _Rows) -> Any:
+        """The impedance part ``f`` (the mean log |Z|, or the epigraph's t) and, with a noise weight, its penalty
+        (the parts of formulation.objective_parts, on the same nodes)."""
         if r.spec.noise_weight > 0 and not self.elastic:
             for s, (sigma, ref) in r.noise_ref.items():
                 f = f + wpar * terms.mean_asd2(s, sigma, r.penalty_hz, r.penalty_w) / ref
@@ -298,12 +308,32 @@ class TunerNLP:
         acc.p0.append(float(r.spec.noise_weight))
         return f
 
+    def _epigraph(self, r: Resolved, terms: Terms, t: Any, y: Any, acc: _Rows) -> Any:
+        """``tune.objective = "max_db"``: minimise ``t`` subject to 20 log10 |Z| <= t on the max's nodes; returns ``t``.
+
+        The worst |Z| is not smooth in the gains; the epigraph form is (one
+        variable more, one row per node). ``t`` starts at the worst value at
+        the start point (:meth:`solve`), which meets every one of its rows.
+        """
+        import casadi as ca
+
+        db = terms.impedance_db(max_nodes(r))
+        acc.groups.append(db - t)
+        acc.lbg += [-ca.inf] * db.shape[0]
+        acc.ubg += [0.0] * db.shape[0]
+        acc.group_names += ["objective_max"] * db.shape[0]
+        self._worst_db = ca.Function("worst_db", [y], [ca.mmax(db)])
+        return t
+
     def _finish_bounds(self, r: Resolved, acc: _Rows) -> None:
         """The variables' box (log gains, and slacks >= 0) and the rows' bounds, spare slots free."""
         import casadi as ca
 
         lb = [math.log(r.bounds[nm][0]) for nm in self.free]
         ub = [math.log(r.bounds[nm][1]) for nm in self.free]
+        if self.epigraph:
+            lb.append(-ca.inf)
+            ub.append(ca.inf)
         if self.elastic:
             lb += [0.0] * len(self.constraints)
             ub += [ca.inf] * len(self.constraints)
@@ -376,20 +406,23 @@ class TunerNLP:
     def solve(self, x0: np.ndarray, lam_g0: np.ndarray | None = None, state: GridState | None = None) -> NLPSolution:
         """Solve from ``x0`` (log gains, and slacks for the elastic problem) on ``state``'s grids (default: as built)."""
         p, lbg, ubg = (self.p, self.lbg, self.ubg) if state is None else (state.p, state.lbg, state.ubg)
+        n = len(self.free)
+        if self.epigraph:  # the caller's point is log gains only: t starts at their worst |Z|, on its rows' boundary
+            x0 = np.append(np.asarray(x0, float)[:n], float(self._worst_db(np.asarray(x0, float)[:n])))
         args: dict[str, Any] = {"x0": x0, "lbx": self.lbx, "ubx": self.ubx, "lbg": lbg, "ubg": ubg, "p": p}
         if lam_g0 is not None and lam_g0.size == self.lbg.size:
             args["lam_g0"] = lam_g0
         try:
             out = self.solver(**args)
         except RuntimeError as exc:  # CasADi raises on evaluation errors
-            return NLPSolution(Status.SOLVER_ERROR, f"exception: {exc}", np.asarray(x0, float), math.inf, 0)
+            return NLPSolution(Status.SOLVER_ERROR, f"exception: {exc}", np.asarray(x0, float)[:n] if self.epigraph else np.asarray(x0, float), math.inf, 0)
         st = self.solver.stats()
         ret = str(st.get("return_status", "unknown"))
         status = IPOPT_STATUS.get(ret, Status.SOLVER_ERROR)
         return NLPSolution(
             status=status,
             return_status=ret,
-            x=np.asarray(out["x"], float).ravel(),
+            x=np.asarray(out["x"], float).ravel()[: n if self.epigraph else None],  # the log gains (and slacks), not t
             f=float(out["f"]),
             iterations=int(st.get("iter_count", 0)),
             lam_g=np.asarray(out["lam_g"], float).ravel(),

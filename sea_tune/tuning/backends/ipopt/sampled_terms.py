@@ -91,11 +91,15 @@ class SampledTerms(Terms):
             polys = {"L": law.den, **law.nums, "A": a, "Nd": nd, "Nq": nq}
             self.scen.append((p, law, polys, (a, nd, nq)))
         self._ref = SampledLoop(ctrl, r.problem, r.tracking_gains or r.reference_gains)
+        # the reference design's Z, for the impedance excess (its own loop: an add-on's budgets come from the inner loop)
+        excess = any(c.uses_reference_z for c in r.constraints)
+        self._zref = SampledLoop(ctrl, r.problem, r.reference_gains) if excess else None
         self.period = r.problem.implementation.period_s
         self.deg = max(len(v) for _, _, polys, _ in self.scen for v in polys.values())
 
     def point_data(self, hz: np.ndarray) -> np.ndarray:
-        """Each frequency's data as a row: w, the hold, the powers of z - 1, z^n per scenario, the reference's H.
+        """Each frequency's data as a row: w, the hold, the powers of z - 1, z^n per scenario, the reference's H
+        (and the reference design's Z, with an impedance excess).
 
         Numeric for fixed grid points, or stored in NLP parameters (grid slots):
         everything that depends on the frequency but not on the gains.
@@ -112,6 +116,9 @@ class SampledTerms(Terms):
             cols += [zn.real, zn.imag]
         rn, rd = self._ref.fractions(w)["H"]
         cols += [rn.real, rn.imag, rd.real, rd.imag]
+        if self._zref is not None:
+            zn, zd = self._zref.fractions(w)["Z"]
+            cols += [zn.real, zn.imag, zd.real, zd.imag]
         return np.stack(cols, axis=1)
 
     def _fractions(self, idx: int, X: Any, keys: Sequence[str]) -> dict[str, tuple[CPair, CPair]]:
@@ -145,6 +152,8 @@ class SampledTerms(Terms):
         if tracking:
             c0 = 3 + 2 * self.deg + 2 * len(self.scen)
             ref = {"H": (CPair(X[:, c0], X[:, c0 + 1]), CPair(X[:, c0 + 2], X[:, c0 + 3]))}
+            if self._zref is not None:
+                ref["Z"] = (CPair(X[:, c0 + 4], X[:, c0 + 5]), CPair(X[:, c0 + 6], X[:, c0 + 7]))
         return sampled_quantities(fr, (dc[0].re, dc[1].re), CPair.conj, ref)
 
     def blocks(self, con: Constraint) -> int:
@@ -194,12 +203,12 @@ class SampledTerms(Terms):
             out += routh_column(monic)[1:]
         return out
 
-    def objective(self, hz: np.ndarray, wt: np.ndarray) -> Any:
-        """Weighted mean of 20 log10 |Z| at ``hz`` (weights ``wt``)."""
+    def impedance_db(self, hz: np.ndarray) -> Any:
+        """20 log10 |Z| at ``hz``, a vector (nominal scenario)."""
         import casadi as ca
 
         q = self._quantities(0, ca.DM(self.point_data(hz)), False)
-        return ca.dot(ca.DM(wt), 10.0 * ca.log10(q["zn2"].re / q["zd2"].re))
+        return 10.0 * ca.log10(q["zn2"].re / q["zd2"].re)
 
     def mean_asd2(self, sensor: str, sigma: float, hz: np.ndarray, wt: np.ndarray) -> Any:
         """Weighted mean of a sensor's noise PSD at ``hz``."""

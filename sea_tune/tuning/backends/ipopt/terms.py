@@ -44,8 +44,14 @@ class Terms(ABC):
         """Expressions that are all positive exactly when the loop is stable (in every scenario)."""
 
     @abstractmethod
+    def impedance_db(self, hz: np.ndarray) -> Any:
+        """20 log10 |Z| at ``hz``, a vector (the nominal loop)."""
+
     def objective(self, hz: np.ndarray, wt: np.ndarray) -> Any:
         """Weighted mean of 20 log10 |Z| at ``hz`` (weights ``wt``)."""
+        import casadi as ca
+
+        return ca.dot(ca.DM(wt), self.impedance_db(hz))
 
     @abstractmethod
     def mean_asd2(self, sensor: str, sigma: float, hz: np.ndarray, wt: np.ndarray) -> Any:
@@ -106,12 +112,12 @@ class PolyTerms(Terms):
         monic = [c / char[-1] for c in char]
         return routh_column(monic)[1:]
 
-    def objective(self, hz: np.ndarray, wt: np.ndarray) -> Any:
-        """Weighted mean of 20 log10 |Z| at ``hz`` (weights ``wt``)."""
+    def impedance_db(self, hz: np.ndarray) -> Any:
+        """20 log10 |Z| at ``hz``, a vector."""
         import casadi as ca
 
         xo = ca.DM(self.xhat(hz))
-        return ca.dot(ca.DM(wt), 10.0 * ca.log10(peval(self.xps["zn2"], xo) / peval(self.xps["zd2"], xo)))
+        return 10.0 * ca.log10(peval(self.xps["zn2"], xo) / peval(self.xps["zd2"], xo))
 
     def mean_asd2(self, sensor: str, sigma: float, hz: np.ndarray, wt: np.ndarray) -> Any:
         """Weighted mean of a sensor's noise PSD at ``hz``."""
