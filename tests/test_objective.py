@@ -91,7 +91,7 @@ def test_excess_constraint_holds_on_a_fine_grid_and_binds():
     assert float(np.max(excess)) <= 2.0 + 1e-9
     assert float(np.max(excess)) >= 2.0 - 1e-3  # binding: at the bound somewhere
     ex = res.impedance_excess
-    assert ex["bound_db"] == 2.0 and ex["within_bound"] is True
+    assert ex["bound_db"] == pytest.approx(2.0, abs=1e-12) and ex["within_bound"] is True
     assert ex["max_db"] == pytest.approx(float(np.max(excess)), abs=1e-4)
     assert abs(ex["at_hz"] - fine[int(np.argmax(excess))]) < 0.05 * ex["at_hz"]
     assert next(c for c in res.checks if c["name"] == "impedance_excess")["ok"]
@@ -107,7 +107,7 @@ def test_excess_constraint_defaults():
         cons = [c for c in resolve(p, cpid, TuneSpec(**kw)).constraints if c.kind is ConstraintKind.IMPEDANCE_EXCESS]
         return [10 * math.log10(c.c) for c in cons]
 
-    assert excess(prob) == [0.0]
+    assert excess(prob) == [pytest.approx(20 * math.log10(1 + 2e-6), abs=1e-12)]  # 0 dB and the reference's slack
     assert excess(prob, robustness=0.0) == []
     assert excess(prob.ideal()) == []
     assert excess(prob, robustness=0.0, impedance_excess_db=1.5) == [pytest.approx(1.5)]

@@ -140,7 +140,7 @@ def report_metrics(rep: Any, objective_parts: Mapping[str, float] | None) -> dic
     ``impedance_db`` is the tuner's objective part when there is one (the same
     figure as the report's on the default impedance band).
     """
-    imp = objective_parts["impedance_db"] if objective_parts else rep.impedance_db_mean
+    imp = (objective_parts or {}).get("impedance_db", rep.impedance_db_mean)  # the mean (a max_db objective has none)
     out = {
         "impedance_db": float(imp),
         "noise_rms": total_noise_rms(rep.noise_rms),

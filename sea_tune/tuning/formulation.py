@@ -249,6 +249,8 @@ def _impedance_excess(ps: _Posing) -> list[Constraint]:
     e = ps.spec.impedance_excess_db if ps.spec.impedance_excess_db is not None else (0.0 if ps.robustness > 0 else False)
     if e is False:
         return []
+    # the default is a budget from the reference, with its slack (as the peak's and the noise's): the reference meets it
+    slack = (1 + REF_RTOL) ** 2 if ps.spec.impedance_excess_db is None else 1.0
     lo, hi = ps.spec.impedance_band_hz or ps.problem.analysis.impedance_band_hz
     hi = min(hi, ps.top)
     if ps.sampled:
@@ -257,7 +259,8 @@ def _impedance_excess(ps: _Posing) -> list[Constraint]:
         rp = x_polys(ps.controller.closed_loop(ps.problem.plant, ps.ref_gains, exact=True), ps.controller.sensors)
         extra_a, extra_b = tuple(rp["zd2"]), tuple(rp["zn2"])
     words = f"|Z| at most {e:g} dB above the reference's on {lo:g}-{hi:g} Hz, tune.impedance_excess_db"
-    return [Constraint(ConstraintKind.IMPEDANCE_EXCESS, words, "zn2", "zd2", 10 ** (e / 10), "<=", lo, hi, extra_a=extra_a, extra_b=extra_b)]
+    return [Constraint(ConstraintKind.IMPEDANCE_EXCESS, words, "zn2", "zd2", 10 ** (e / 10) * slack, "<=", lo, hi,
+                       extra_a=extra_a, extra_b=extra_b)]
 
 
 def _passivity(ps: _Posing) -> list[Constraint]:

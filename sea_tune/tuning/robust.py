@@ -247,6 +247,6 @@ def impedance_excess(r: Resolved, gains: Gains) -> dict[str, Any]:
            "how": "20 log10 (|Z| / |Z_reference|), the largest on a dense grid of the impedance band"}
     posed = next((c for c in r.constraints if c.uses_reference_z), None)
     if posed is not None:  # tune.impedance_excess_db: a constraint, proved on its band like every other
-        out["bound_db"] = float(r.spec.impedance_excess_db or 0.0)  # the default in a robust solve: 0 dB
-        out["within_bound"] = bool(excess[i] <= out["bound_db"] + 1e-9)
+        out["bound_db"] = 10 * math.log10(posed.c)  # as posed: the robust default's 0 dB with the reference's 2e-6 slack
+        out["within_bound"] = bool(excess[i] <= out["bound_db"])
     return out
