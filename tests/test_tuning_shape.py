@@ -21,7 +21,7 @@ from sea_tune.tuning.spec import TuneSpec
 
 TUNING = Path(__file__).resolve().parents[1] / "sea_tune" / "tuning"
 #: every requirement at once, so that every constraint builder runs
-EVERYTHING = TuneSpec(bandwidth_hz=5.0, noise_rms_max=0.05, passivity_margin=0.01, tracking_error_max="reference")
+EVERYTHING = TuneSpec(bandwidth_hz=5.0, noise_rms_max=0.05, passivity_margin=0.01, tracking_error_max="reference", impedance_excess_db=1.0)
 
 
 @pytest.fixture(scope="module")
