@@ -109,23 +109,26 @@ def test_the_step_target_is_one_more_constraint_of_the_builders(prob):
 
 
 def test_a_step_target_the_reference_misses_lifts_only_its_noise_budgets(prob):
-    """The default noise budgets are the reference's peaks: where the reference overshoots more than the bound
-    they are dropped (and said), the user's own stay, and a bound the reference meets keeps them."""
+    """The default noise budgets are the reference's peaks, and a robust solve's default |Z| bound its |Z|: where
+    the reference overshoots more than the bound they are dropped (and said), the user's own stay, and a bound the
+    reference meets keeps them."""
     cpid = get_controller("cpid")
-    noise = [ConstraintKind.NOISE]
+    kinds = (ConstraintKind.NOISE, ConstraintKind.IMPEDANCE_EXCESS)
 
     def budgets(r):
-        return {c.sensor: c.c for c in r.constraints if c.kind in noise}
+        return {c.sensor or c.name: c.c for c in r.constraints if c.kind in kinds}
 
     os_ref = closed_loop(cpid, prob, resolve(prob, cpid, TuneSpec(robustness=0)).reference_gains).step_info().overshoot_pct
-    kept = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=os_ref + 1))
-    assert set(budgets(kept)) == {"torque", "motor_velocity"} and "misses the step target" not in kept.reference_source
-    lifted = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=5.0))
+    kept = resolve(prob, cpid, TuneSpec(overshoot_pct=os_ref + 1))
+    assert set(budgets(kept)) == {"torque", "motor_velocity", "impedance_excess"}
+    assert "misses the step target" not in kept.reference_source
+    lifted = resolve(prob, cpid, TuneSpec(overshoot_pct=5.0))
     assert budgets(lifted) == {} and f"it overshoots {os_ref:.3g} % > 5 %" in lifted.reference_source
-    assert "tune.noise_asd_max" in lifted.reference_source
-    own = resolve(prob, cpid, TuneSpec(robustness=0, overshoot_pct=5.0, noise_asd_max={"motor_velocity": 0.01}))
-    assert list(budgets(own)) == ["motor_velocity"]
+    assert "tune.noise_asd_max" in lifted.reference_source and "tune.impedance_excess_db" in lifted.reference_source
+    own = resolve(prob, cpid, TuneSpec(overshoot_pct=5.0, noise_asd_max={"motor_velocity": 0.01}, impedance_excess_db=6.0))
+    assert list(budgets(own)) == ["motor_velocity", "impedance_excess"]
     assert budgets(own)["motor_velocity"] == pytest.approx((0.01 / prob.sensors.sigma("motor_velocity")) ** 2)
+    assert budgets(own)["impedance_excess"] == pytest.approx(10 ** 0.6)
 
 
 def _nlp_against_analysis(prob, terms_of, times: np.ndarray, knot_s: float | None) -> np.ndarray:

@@ -159,8 +159,8 @@ class _Posing:
     robustness: float = 0.0
     #: Re Z >= this on the certified band in every scenario, N m s/rad
     passivity_floor: float = 0.0
-    #: the reference misses a step target: its noise peaks set no default budget (:func:`.step_targets.reference_misses`)
-    lift_noise: bool = False
+    #: the reference misses a step target: its noise peaks and its |Z| set no default budget (:func:`.step_targets.reference_misses`)
+    lift_reference: bool = False
 
     @property
     def below(self) -> str:
@@ -210,7 +210,7 @@ def _noise_budgets(ps: _Posing) -> list[Constraint]:
     for s in ps.controller.sensors:
         sigma = ps.problem.sensors.sigma(s)
         pk, _ = peak_numeric(ps.ref_cl.T[s], ps.top) if ps.sampled else peak_gain(ps.ref_cl.T[s])
-        if s not in budgets and pk > 0 and not ps.lift_noise:
+        if s not in budgets and pk > 0 and not ps.lift_reference:
             budgets[s] = pk * sigma * (1 + REF_RTOL)
         if s in budgets:
             b = budgets[s]
@@ -248,8 +248,10 @@ def _tracking(ps: _Posing) -> list[Constraint]:
 
 def _impedance_excess(ps: _Posing) -> list[Constraint]:
     """|Z| <= 10^(e/20) |Z_reference| on the impedance band: ``tune.impedance_excess_db``, by default 0 dB in a robust
-    solve and none in a nominal one (whose optima it must not move); ``false``: none."""
-    e = ps.spec.impedance_excess_db if ps.spec.impedance_excess_db is not None else (0.0 if ps.robustness > 0 else False)
+    solve and none in a nominal one (whose optima it must not move), nor where the reference misses a step target
+    (damping the step raises |Z|); ``false``: none."""
+    default = 0.0 if ps.robustness > 0 and not ps.lift_reference else False
+    e = ps.spec.impedance_excess_db if ps.spec.impedance_excess_db is not None else default
     if e is False:
         return []
     # the default is a budget from the reference, with its slack (as the peak's and the noise's): the reference meets it
@@ -335,8 +337,8 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     floor = _passivity_floor(controller, scen, ref_gains) if rob > 0 and spec.passive else 0.0
     missed = reference_misses(spec, ref_cl)
     if missed:
-        ref_src += (f"; it misses the step target ({'; '.join(missed)}), so its noise peaks set no budget "
-                    "(bound the noise with tune.noise_asd_max)")
+        ref_src += (f"; it misses the step target ({'; '.join(missed)}), so its noise peaks and its |Z| set no "
+                    "budget (bound them with tune.noise_asd_max and tune.impedance_excess_db)")
     ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen, rob, floor,
                  bool(missed))
     cons = [c for build in CONSTRAINT_BUILDERS for c in build(ps)]

@@ -76,10 +76,11 @@ def _check_reachable(spec: TuneSpec, problem: Problem, knot_s: float) -> None:
 def reference_misses(spec: TuneSpec, ref_loop: Any) -> list[str]:
     """The spec's step targets that the reference loop ``ref_loop`` misses, in words (float figures; empty if none).
 
-    The default noise budgets are the reference's own peaks, so that the reference is a feasible point of the
-    default spec. Where the reference itself misses an explicit step target it is not, and damping the step
-    costs noise, so :func:`~sea_tune.tuning.formulation.resolve` lifts them; the user's ``noise_asd_max`` still
-    holds.
+    The default noise budgets are the reference's own peaks, and in a robust solve its |Z| bounds the tuned one
+    (``impedance_excess_db``), so that the reference is a feasible point of the default spec. Where the reference
+    itself misses an explicit step target it is not, and damping the step costs noise and impedance, so
+    :func:`~sea_tune.tuning.formulation.resolve` lifts both; the user's ``noise_asd_max`` and
+    ``impedance_excess_db`` still hold.
     """
     if spec.overshoot_pct is None and spec.settling_time_ms is None and spec.rise_time_ms is None:
         return []
