@@ -27,9 +27,9 @@ LAYERS = {
     "tuning": 5,
     "fronts": 6, "bench": 6, "export": 6,
     "report": 7,
-    "cli": 8,
+    "cli": 8, "service": 8,
 }
-HEAVY = ("control", "casadi", "cvxpy", "matplotlib", "dask", "distributed", "numba")
+HEAVY = ("control", "casadi", "cvxpy", "matplotlib", "dask", "distributed", "numba", "fastapi", "uvicorn", "starlette")
 
 
 def module_name(path: Path) -> str:

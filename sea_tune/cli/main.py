@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 EXIT_USER_ERROR = 2
 #: The subcommands, in the order ``--help`` lists them: each is the module ``sea_tune.cli.NAME``, with
 #: ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-COMMANDS = ("analyze", "solve", "pareto", "robust", "simulate", "identify", "export")
+COMMANDS = ("analyze", "solve", "pareto", "robust", "simulate", "identify", "export", "serve")
 #: Per command, the options naming files it writes and files it reads (argparse ``dest`` names): every
 #: output gets the same pre-flight check before any work (see :func:`sea_tune._io.check_outputs`).
 PATHS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {

@@ -289,8 +289,20 @@ def load_problem(path: str | Path | None = None) -> Problem:
     else:
         where = str(path)
         text = _read_problem_text(path)
-    doc = _parse_toml(text, where)
-    return problem_from_dict(doc, where)
+    return problem_from_text(text, where)
+
+
+def problem_from_text(text: str, where: str = "problem") -> Problem:
+    """A problem from the text of a TOML problem file (as :func:`load_problem` reads one), with the same messages.
+
+    Parameters
+    ----------
+    text : str
+        The file's text (an uploaded problem, say).
+    where : str
+        What the messages call it, as they would call the file by its path.
+    """
+    return problem_from_dict(_parse_toml(text.removeprefix("\ufeff"), where), where)
 
 
 def _read_problem_text(path: str | Path) -> str:
