@@ -31,10 +31,6 @@ def error(code: int, message: str) -> JSONResponse:
     return JSONResponse({"status": "error", "message": " ".join(message.splitlines())}, status_code=code)
 
 
-class _TooLarge(Exception):
-    pass
-
-
 class Guards:
     """Wrap an ASGI ``app`` with the guards (see the module's docstring)."""
 
@@ -71,27 +67,28 @@ class Guards:
         return None
 
     async def _limited(self, scope: Scope, receive: Receive, send: Send) -> None:
-        seen = [0]
-        started = [False]
-
-        async def counted() -> Message:
+        """A body of unknown length (chunked) is read here first, up to the limit, then handed on."""
+        headers = dict(scope.get("headers", []))
+        if b"content-length" in headers or scope["method"] in ("GET", "HEAD", "OPTIONS"):
+            await self.app(scope, receive, send)
+            return
+        messages, seen = [], 0
+        while True:
             msg = await receive()
-            if msg["type"] == "http.request":
-                seen[0] += len(msg.get("body", b""))
-                if seen[0] > self.max_body:
-                    raise _TooLarge
-            return msg
-
-        async def watched(msg: Message) -> None:
-            if msg["type"] == "http.response.start":
-                started[0] = True
-            await send(msg)
-
-        try:
-            await self.app(scope, counted, watched)
-        except _TooLarge:
-            if not started[0]:
+            messages.append(msg)
+            if msg["type"] != "http.request":
+                break
+            seen += len(msg.get("body", b""))
+            if seen > self.max_body:
                 await error(413, f"the request body is larger than the limit of {self.max_body} bytes")(scope, receive, send)
+                return
+            if not msg.get("more_body", False):
+                break
+
+        async def replay() -> Message:
+            return messages.pop(0) if messages else await receive()
+
+        await self.app(scope, replay, send)
 
 
 def _same_origin(headers: dict[str, str]) -> bool:

@@ -1,0 +1,197 @@
+"""``sea-tune serve`` (issue 20), the fast tier: the API through httpx against a real running server.
+
+The long runs (SIGKILL and restart with 20 jobs, the load test, the browser, Dask) are in
+tests/test_service_acceptance.py, in the acceptance tier.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from service_server import DEFAULT_TEXT, Server, cli_json
+
+XSS = "<script>alert(1)</script>"
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    s = Server(tmp_path_factory.mktemp("serve") / "jobs.sqlite", "--workers", "1").start()
+    yield s
+    s.stop()
+
+
+def test_problems_upload_list_read(server):
+    r = server.client.post("/api/problems", json={"text": DEFAULT_TEXT})
+    assert r.status_code == 201 and r.json()["name"] == "symbitron"
+    pid = r.json()["id"]
+    again = server.client.post("/api/problems", json={"text": DEFAULT_TEXT}).json()
+    assert again["id"] == pid and again["new"] is False
+    assert pid in [p["id"] for p in server.client.get("/api/problems").json()]
+    detail = server.client.get(f"/api/problems/{pid}").json()
+    assert detail["parameters"]["plant"]["stiffness"] == 1535.0 and detail["text"] == DEFAULT_TEXT
+
+
+def test_a_malformed_problem_is_a_422_with_the_cli_message(server, tmp_path):
+    bad = DEFAULT_TEXT.replace("stiffness = 1535.0", "stiffness = -1535.0")
+    r = server.client.post("/api/problems", json={"text": bad})
+    assert r.status_code == 422 and r.json()["status"] == "error"
+    f = tmp_path / "bad.toml"
+    f.write_text(bad)
+    cli = subprocess.run([sys.executable, "-m", "sea_tune.cli", "analyze", "--problem", str(f)], capture_output=True,
+                         text=True, timeout=60)
+    assert cli.returncode == 2
+    said = cli.stderr.strip().removeprefix("sea-tune analyze: error: ").replace(str(f), "problem")
+    assert r.json()["message"] == said, (r.json(), cli.stderr)
+    assert "Traceback" not in r.text
+    r = server.client.post("/api/jobs", json={"kind": "analyze", "problem": "name = [", "options": {}})
+    assert r.status_code == 422 and "not valid TOML" in r.json()["message"]
+
+
+def test_unknown_ids_are_404_and_bad_requests_422(server):
+    for path in ("/api/jobs/999999", "/api/jobs/999999/result.json", "/api/jobs/999999/export.h",
+                 "/jobs/999999/report/", "/api/problems/999999", "/api/jobs/999999/events"):
+        r = server.client.get(path)
+        assert r.status_code == 404 and r.json() == {"status": "error", "message": r.json()["message"]}, path
+    assert server.client.delete("/api/jobs/999999").status_code == 404
+    r = server.client.post("/api/jobs", json={"kind": "analyze", "problem": 999999, "options": {}})
+    assert r.status_code == 404
+    r = server.client.post("/api/jobs", json={"kind": "analyse", "problem": 1, "options": {}})
+    assert r.status_code == 422 and r.json()["status"] == "error" and "kind" in r.json()["message"]
+    r = server.client.post("/api/jobs", json={"kind": "solve", "problem": DEFAULT_TEXT, "options": {"contoller": "x"}})
+    assert r.status_code == 422 and "contoller" in r.json()["message"]
+    r = server.client.post("/api/jobs", content=b"{not json", headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and r.json()["status"] == "error"
+
+
+def test_an_oversized_body_is_a_413(server):
+    big = json.dumps({"text": "# " + "x" * (1 << 20)})
+    r = server.client.post("/api/problems", content=big, headers={"Content-Type": "application/json"})
+    assert r.status_code == 413 and r.json()["status"] == "error"
+
+    def chunks():  # no Content-Length: counted as it streams in
+        for _ in range(20):
+            yield b" " * (100 << 10)
+
+    r = server.client.post("/api/problems", content=chunks(), headers={"Content-Type": "application/json"})
+    assert r.status_code == 413, r.text
+
+
+def test_another_origin_may_not_change_state(server):
+    r = server.client.post("/api/problems", json={"text": DEFAULT_TEXT}, headers={"Origin": "http://evil.example"})
+    assert r.status_code == 403 and r.json()["status"] == "error"
+    r = server.client.post("/api/problems", json={"text": DEFAULT_TEXT}, headers={"Sec-Fetch-Site": "cross-site"})
+    assert r.status_code == 403
+    r = server.client.post("/api/problems", json={"text": DEFAULT_TEXT}, headers={"Origin": server.url})
+    assert r.status_code in (200, 201)
+
+
+def test_an_analyze_job_is_the_cli_json_with_its_events(server):
+    opts = {"controller": ["pd-dob"], "ideal": True}
+    job = server.submit("analyze", opts)
+    with server.client.stream("GET", f"/api/jobs/{job['id']}/events") as s:
+        assert s.headers["content-type"].startswith("text/event-stream")
+        states = [json.loads(line[5:])["state"] for line in s.iter_lines() if line.startswith("data:")]
+    assert states[-1] == "done" and set(states) <= {"queued", "running", "done"}, states
+    got = server.client.get(f"/api/jobs/{job['id']}/result.json").json()
+    assert got == cli_json("analyze", "--controller", "pd-dob", "--ideal")
+    listed = server.client.get("/api/jobs", params={"state": "done", "kind": "analyze"}).json()
+    assert job["id"] in [j["id"] for j in listed] and all(j["kind"] == "analyze" for j in listed)
+    r = server.client.get(f"/api/jobs/{job['id']}/export.h")
+    assert r.status_code == 409 and "no C header" in r.json()["message"]
+
+
+def test_the_same_solve_submitted_twice_runs_once(server):
+    opts = {"controller": "pd-dob", "ideal": True}
+    first = server.submit("solve", opts)
+    second = server.submit("solve", opts)  # while the first is queued or running
+    assert second["id"] == first["id"] and second["deduplicated"] is True and first["deduplicated"] is False
+    done = server.wait(first["id"])
+    third = server.submit("solve", opts)
+    assert third["id"] == first["id"] and third["deduplicated"] and third["state"] == "done"
+    assert done["state"] == "done" and server.client.get(f"/api/jobs/{first['id']}").json()["runs"] == 1
+    assert server.client.get(f"/api/jobs/{first['id']}/result.json").json()["name"] == "pd-dob"
+    other = server.submit("solve", {**opts, "seed": 7})  # other options: another job
+    assert other["id"] != first["id"] and not other["deduplicated"]
+
+
+def test_cancel_stops_the_worker_within_a_second(server):
+    long = server.submit("pareto", {"controller": ["cpid"], "points": 30})
+    queued = server.submit("analyze", {"controller": ["pd"], "ideal": True})  # waits for the one worker
+    server.wait(long["id"], states=("running",))
+    time.sleep(0.5)
+    r = server.client.delete(f"/api/jobs/{long['id']}")
+    t0 = time.monotonic()
+    assert r.status_code == 200 and r.json()["state"] == "cancelled"
+    server.wait(queued["id"], states=("running", "done"), timeout_s=5)
+    assert time.monotonic() - t0 < 1.0  # the one slot was freed: the worker process is gone
+    assert server.client.delete(f"/api/jobs/{long['id']}").status_code == 409
+    assert server.client.get(f"/api/jobs/{long['id']}/result.json").status_code == 409
+
+
+def test_a_script_name_is_served_as_text(server):
+    text = re.sub(r'^name = ".*"$', f'name = "{XSS}"', DEFAULT_TEXT, flags=re.M)
+    p = server.client.post("/api/problems", json={"text": text}).json()
+    assert p["name"] == XSS
+    job = server.wait(server.submit("analyze", {"controller": ["pd-dob"], "ideal": True}, p["id"])["id"])
+    assert job["state"] == "done"
+    html = server.client.get(f"/jobs/{job['id']}/report/").text
+    assert XSS not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    js = server.client.get("/static/app.js").text
+    assert "innerHTML" not in js.replace("never innerHTML", "") and "outerHTML" not in js
+
+
+def test_the_page_and_its_plotly_come_from_the_package(server):
+    page = server.client.get("/")
+    assert page.status_code == 200 and "/static/plotly.min.js" in page.text and "http" not in page.text.split("<body>")[0]
+    js = server.client.get("/static/plotly.min.js")
+    assert js.status_code == 200 and len(js.content) > 1_000_000
+    assert server.client.get("/static/..%2Fapp.py").status_code == 404
+    schema = server.client.get("/openapi.json").json()
+    assert {"/api/jobs", "/api/jobs/{jid}/events", "/jobs/{jid}/report/"} <= set(schema["paths"])
+    assert "JobOut" in schema["components"]["schemas"] and server.client.get("/docs").status_code == 200
+
+
+def test_a_token_is_required_when_set(tmp_path):
+    (tmp_path / "token").write_text("s3cret-token-0123456789\n")
+    s = Server(tmp_path / "t.sqlite", "--token-file", str(tmp_path / "token"), "--workers", "1",
+               token="s3cret-token-0123456789").start()
+    try:
+        assert s.client.get("/api/jobs").status_code == 200
+        assert s.client.get("/api/jobs", headers={"Authorization": ""}).status_code == 401
+        r = s.client.get("/api/jobs", headers={"Authorization": "Bearer wrong"})
+        assert r.status_code == 401 and r.json()["status"] == "error"
+        r = s.client.post("/api/problems", json={"text": DEFAULT_TEXT}, headers={"Authorization": ""})
+        assert r.status_code == 401
+        assert s.client.get("/", headers={"Authorization": ""}).status_code == 200  # the page's shell holds no data
+    finally:
+        s.stop()
+
+
+def test_a_public_host_needs_a_token_file(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "sea_tune.cli", "serve", "--host", "0.0.0.0", "--db",
+                          str(tmp_path / "x.sqlite")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and "--token-file" in out.stderr
+    assert not (tmp_path / "x.sqlite").exists()
+
+
+def test_sigterm_exits_within_2_s_and_requeues_the_running_job(tmp_path):
+    s = Server(tmp_path / "term.sqlite", "--workers", "1").start()
+    job = s.submit("pareto", {"controller": ["cpid"], "points": 30})
+    s.wait(job["id"], states=("running",))
+    time.sleep(0.5)
+    took = s.signal(signal.SIGTERM)
+    assert took < 2.0 and s.proc.returncode == 0, (took, s.log.read_text())
+    again = Server(tmp_path / "term.sqlite", "--workers", "1").start()
+    try:
+        back = again.client.get(f"/api/jobs/{job['id']}").json()
+        assert back["state"] in ("queued", "running") and back["runs"] >= 1
+        assert "1 running job(s) re-queued" in s.log.read_text()
+    finally:
+        again.client.delete(f"/api/jobs/{job['id']}")
+        again.stop()
