@@ -92,6 +92,12 @@ ACCEPTANCE = (
     "tests/test_bench_cli.py::test_log_round_trip_gives_the_same_points",
     # a 317 MB CSV written, then identify interrupted (the fast tier checks that it streams)
     "tests/test_bench_truth.py::test_signal_stops_identify_within_a_second",
+    # sea-tune serve: SIGKILL and restart with 20 jobs (17 s), the page in Chromium (16-22 s), 200 jobs under 50 pollers
+    # (45-55 s), a pareto job on a Dask LocalCluster (19 s) (fast: tests/test_service.py, the API and SIGTERM)
+    "tests/test_service_acceptance.py::test_sigkill_and_restart_lose_nothing",
+    "tests/test_service_acceptance.py::test_the_page_in_chromium_uploads_solves_plots_and_downloads_a_header_that_compiles",
+    "tests/test_service_acceptance.py::test_load_200_jobs_50_pollers",
+    "tests/test_service_acceptance.py::test_dask_scheduler_gives_a_pareto_job_identical_to_the_local_pool",
 )
 
 

@@ -28,32 +28,10 @@ def read_gains_file(path: str, controller: Any, problem: Any = None) -> tuple[An
     """``(gains, status)``: a ``--gains FILE.json``, checked as strictly as a problem file, and the ``status`` of a
     ``solve --out`` result (None for plain gains), for the caller to refuse or warn about (see :func:`load_gains_file`).
 
-    Parameters
-    ----------
-    path : str
-        JSON file, at most ``LIMITS["input_bytes"]`` long: ``{name: value}``
-        (every gain of the controller; MRAC's ``rho``, ``sigma``, ``b_hat``
-        and ``c_hat`` may be left out), or the document ``sea-tune solve
-        --out`` writes (its ``"gains"`` object).
-    controller : Controller
-        The ``--controller`` the gains are for.
-    problem : Problem, optional
-        With an ``[implementation]``, frequencies must lie below its Nyquist
-        frequency.
-
-    Returns
-    -------
-    (Gains, str or None)
-
-    Raises
-    ------
-    ParameterError
-        Unreadable, too large, too deep or invalid JSON; not an object;
-        unknown or missing gains; a solve result of another controller, or
-        one without gains; a value that is not finite, of the wrong sign, out
-        of ``LIMITS`` or, for a filter or reference frequency, at or above
-        the Nyquist frequency.
-
+    ``path``: a JSON file of at most ``LIMITS["input_bytes"]``, read as
+    :func:`sea_tune.model.gains_file.gains_from_doc` reads a document (which
+    says what it holds and what it refuses); unreadable, too large, too deep or
+    invalid JSON is a :class:`~sea_tune.errors.ParameterError` too.
     """
     from .._io import parse_json, read_user_text
     from .._validate import LIMITS

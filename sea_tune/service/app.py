@@ -135,8 +135,8 @@ def _job_routes(app: FastAPI, store: Store, pool: Any) -> None:
         return store.jobs(state, kind, problem, max(1, min(limit, 10000)))
 
     @app.get("/api/jobs/{jid}", response_model=JobOut)
-    def read_job(jid: int) -> Any:
-        return _job(store, jid)
+    async def read_job(jid: int) -> Any:
+        return _job(store, jid)  # one indexed read, well under a millisecond: no thread hop for the pollers
 
     @app.delete("/api/jobs/{jid}", response_model=JobOut)
     def cancel(jid: int) -> Any:

@@ -28,6 +28,8 @@ from .storage import Store
 KILL_AFTER_S = 0.3
 #: the dispatcher's longest sleep, s: how soon it sees a new job or a cancel
 TICK_S = 0.05
+#: a job's process runs this much nicer than the server, so that the API answers promptly while jobs take the cores
+JOB_NICENESS = 10
 #: at most this many progress messages a second from a job
 PROGRESS_HZ = 5.0
 
@@ -45,6 +47,7 @@ def _die_with_parent() -> None:
 def _child(conn: Connection, kind: str, text: str, options: dict[str, Any], scheduler: str | None) -> None:
     """A job's process: run it, send ``("progress", f)`` messages, then ``("done", text)`` or ``("failed", message)``."""
     _die_with_parent()
+    os.nice(JOB_NICENESS)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's to handle: it re-queues this job
     from ..errors import SeaTuneError
