@@ -195,3 +195,47 @@ def test_sigterm_exits_within_2_s_and_requeues_the_running_job(tmp_path):
     finally:
         again.client.delete(f"/api/jobs/{job['id']}")
         again.stop()
+
+
+def test_a_result_sent_just_before_the_process_ends_is_kept():
+    """The dispatcher's race: its first look finds the pipe empty, then the job sends its result and ends; the
+    result must be stored, not "the job's process ended with exit code 0" (1 of 200 load-test jobs before)."""
+    from sea_tune.service.worker import Pool, _Running
+
+    class Conn:
+        def __init__(self):
+            self.looks, self.sent = 0, [("done", '{"status": "ok"}')]
+
+        def poll(self):
+            self.looks += 1
+            return self.looks > 1 and bool(self.sent)
+
+        def recv(self):
+            return self.sent.pop(0)
+
+        def close(self):
+            pass
+
+    class Proc:
+        exitcode = 0
+
+        def is_alive(self):
+            return False
+
+        def join(self, timeout=None):
+            pass
+
+    class Store:
+        def __init__(self):
+            self.finished = []
+
+        def finish(self, jid, state, result=None, message=None):
+            self.finished.append((jid, state, result, message))
+
+        def progress(self, jid, fraction):
+            pass
+
+    pool = Pool.__new__(Pool)  # no fork server: only the dispatcher's bookkeeping is under test
+    pool.store, pool._running = Store(), {7: _Running(Proc(), Conn())}
+    pool._collect()
+    assert pool.store.finished == [(7, "done", '{"status": "ok"}', None)] and not pool._running

@@ -159,21 +159,26 @@ class Pool:
         theirs.close()
         self._running[job["id"]] = _Running(proc, mine)
 
+    def _drain(self, jid: int, r: _Running) -> None:
+        """Store what job ``jid``'s process has sent: progress, and its result or failure."""
+        try:
+            while r.conn.poll():
+                what, value = r.conn.recv()
+                if what == "progress":
+                    self.store.progress(jid, float(value))
+                else:
+                    self.store.finish(jid, what, result=value if what == "done" else None,
+                                      message=None if what == "done" else value)
+                    r.ended = True
+        except (EOFError, OSError):
+            pass
+
     def _collect(self) -> None:
         for jid, r in list(self._running.items()):
-            try:
-                while r.conn.poll():
-                    what, value = r.conn.recv()
-                    if what == "progress":
-                        self.store.progress(jid, float(value))
-                    else:
-                        self.store.finish(jid, what, result=value if what == "done" else None,
-                                          message=None if what == "done" else value)
-                        r.ended = True
-            except (EOFError, OSError):
-                pass
+            self._drain(jid, r)
             if not r.proc.is_alive():
                 r.proc.join()
+                self._drain(jid, r)  # it may have sent its result and ended since the first look
                 if not r.ended:
                     self.store.finish(jid, "failed", message=f"the job's process ended with exit code {r.proc.exitcode}")
                 r.conn.close()
