@@ -90,10 +90,8 @@ def _reference_is_feasible(name: str, controller: str) -> None:
 
 
 #: references the robust default box breaks (a known limit, said in the README): the tuner still finds a robust design
-NOT_ROBUST_REFERENCES = {
-    ("finger_haptic", "cpid"): "the derived cascaded PID (inner PI at 8 x 11.3 Hz) is unstable at delay 2 with -10 % inertia",
-    ("kong_compact_rotary", "cpid"): "the derived cascaded PID (inner PI at 4 x 19.5 Hz) is unstable at delay 2 with -10 % inertia, +10 % stiffness",
-}
+#: (none now: the derived cascaded PID backs its inner loop off until every scenario passes)
+NOT_ROBUST_REFERENCES: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)

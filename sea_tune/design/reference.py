@@ -32,6 +32,15 @@ from .rules import addon_alpha, addon_spec, analytic_gains, base_controller, clo
 ROBUST_ALPHA_BACKOFF = 1e-3
 #: the derived cascaded PID's inner-loop bandwidths, in multiples of max(target, natural frequency), tried in turn
 INNER_MULTIPLES = (1.0, 2.0, 4.0, 8.0, 16.0, 0.5)
+#: where no rule's design survives every scenario, the inner gain K_Pi of the slowest one is divided by this
+#: step (2^(1/8)) up to :data:`BACKOFF_STEPS` times (down to a quarter) until one does (:func:`_backed_off_rules`)
+BACKOFF_STEP = 2.0 ** 0.125
+BACKOFF_STEPS = 16
+#: every mode of a robust design decays by at least this much per sample in every scenario (spectral radius
+#: <= 1 - delta): a time constant of at most 1e4 samples (10 s at 1 kHz), ten times slower than the default
+#: leaky integrator's own (leak 0.999); a marginal loop (spectral radius 1 - 6e-14) fails it. The reference meets
+#: it by construction where the scenarios vary the plant (re-exported by :mod:`sea_tune.tuning.scenarios`)
+STABILITY_DELTA = 1e-4
 
 
 def cpid_rules(problem: Problem) -> Iterator[tuple[CPIDGains, str]]:
@@ -79,12 +88,40 @@ def cpid_rules(problem: Problem) -> Iterator[tuple[CPIDGains, str]]:
         yield found, f"Vallery-style starting gains {at}"
     w_i = max(w_bw, plant.omega_n)  # the inner loop must also damp the spring's resonance
     for m in INNER_MULTIPLES:
-        kpi = max(1.5 * plant.inertia, m * plant.inertia * w_i)
-        # w_c = w_BW in the 2nd-order approximation; below w_n, the 1st-order one (k K_Po = w_BW)
-        kpo = (w_bw**2 / plant.omega_n**2 - 1.0) / kpi if w_bw > 1.05 * plant.omega_n else w_bw / plant.stiffness
-        found = _outer_fit(problem, kpi, pd_peak, (math.log(kpo), math.log(1.0 / plant.stiffness)), exact_peak=False)
+        found = _derived_fit(problem, max(1.5 * plant.inertia, m * plant.inertia * w_i), pd_peak)
         if found is not None:
             yield found, (f"a derived cascaded PID {at}: inner velocity PI at {m:g} x {w_i / TWO_PI:.3g} Hz (K_Pi = {found.KPi:.4g}), "
+                          f"outer PID fitted to the bandwidth with at most PD's peak ({pd_peak:.3g} dB), within Vallery's limits")
+
+
+def _derived_fit(problem: Problem, kpi: float, pd_peak: float) -> CPIDGains | None:
+    """The derived rule's outer PID for inner gain ``kpi`` (N m s/rad) on the ideal model at its target, from the
+    ideal-inner-loop approximation (see :func:`cpid_rules`); None when no fit reaches the target."""
+    plant, w_bw = problem.plant, TWO_PI * problem.target.bandwidth_hz
+    # w_c = w_BW in the 2nd-order approximation; below w_n, the 1st-order one (k K_Po = w_BW)
+    kpo = (w_bw**2 / plant.omega_n**2 - 1.0) / kpi if w_bw > 1.05 * plant.omega_n else w_bw / plant.stiffness
+    return _outer_fit(problem, kpi, pd_peak, (math.log(kpo), math.log(1.0 / plant.stiffness)), exact_peak=False)
+
+
+def _backed_off_rules(problem: Problem, kpi0: float) -> Iterator[tuple[CPIDGains, str]]:
+    """The derived cascaded PID with its inner loop slowed: ``K_Pi = kpi0 / BACKOFF_STEP^j`` for ``j = 1 ..``
+    :data:`BACKOFF_STEPS` (down to ``kpi0 / 4``, not below ``1.5 j_m``), the outer PID fitted as
+    :func:`cpid_rules` fits it, each design that reaches the target with its words.
+
+    What a fast inner velocity loop loses with one more sample of delay and less inertia (the inner loop's gain
+    ``K_Pi / j_m`` rises by 1 / (1 - 10 %)) is its phase: slowing it is the robust fix, and the target bandwidth
+    stays the outer PID's to fit. ``problem`` is on the ideal model at the target, ``kpi0`` in N m s/rad.
+    """
+    plant = problem.plant
+    pd_peak = resonance_peak_db(closed_loop("pd", problem).H)
+    for j in range(1, BACKOFF_STEPS + 1):
+        kpi = kpi0 / BACKOFF_STEP**j
+        if kpi < 1.5 * plant.inertia:
+            return
+        found = _derived_fit(problem, kpi, pd_peak)
+        if found is not None:
+            yield found, (f"a derived cascaded PID at {problem.target.bandwidth_hz:g} Hz (the problem has no [cpid] gains) with "
+                          f"its inner velocity PI slowed for robustness: K_Pi = {kpi:.4g} = 2^(-{j}/8) x {kpi0:.4g}, the slowest rule's, "
                           f"outer PID fitted to the bandwidth with at most PD's peak ({pd_peak:.3g} dB), within Vallery's limits")
 
 
@@ -322,11 +359,14 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float,
     On the ideal model the rule's design has the target already. On the
     implementation model each rule's design is retargeted (inner PI scaled as
     the paper's Table 3 does, else the outer PID's loop gain) until the sampled
-    loop's bandwidth is ``target``. The first design that is passive in the
-    problem and every one of ``scenarios`` (float check on the certified band)
-    and does not sag more than :data:`SAG_DB` below 0 dB under ``target / 2``
-    is taken; failing that, one that sags, then one that is not passive, each
-    with words that say so.
+    loop's bandwidth is ``target``. The first design that is stable and passive
+    in the problem and every one of ``scenarios`` (float check on the certified
+    band; where the scenarios vary the plant, also a spectral radius of at most
+    ``1 -`` :data:`STABILITY_DELTA`) and does not sag more than :data:`SAG_DB`
+    below 0 dB under ``target / 2`` is taken. Where no rule's design is, the
+    slowest one's inner loop is slowed step by step (:func:`_backed_off_rules`)
+    and its designs tried in turn. Failing all of that, one that sags, then one
+    that fails a scenario, each with words that say so (the scenario, with its figures).
     """
     rules = cpid_rules(problem.ideal().with_bandwidth(target))
     first = next(rules, None)
@@ -334,26 +374,45 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float,
         raise PhysicalLimitError(_no_cpid_words(problem.with_bandwidth(target)))
     if problem.implementation is None:
         return first
-    fallback: list[tuple[int, Gains, str]] = []  # (how bad, gains, words): 1 sags, 2 not passive
+    delta = STABILITY_DELTA if any(q.controller_plant is not None for q in scenarios) else 0.0
+    fallback: list[tuple[int, Gains, str]] = []  # (how bad, gains, words): 1 sags, 2 fails a scenario
+    kpis: list[float] = []
     for g, words in itertools.chain([first], rules):
-        for scaled, part in ((_inner_scaled, "inner PI (K_Pi, K_Ii)"), (_outer_scaled, "outer PID (K_Po, K_Io, K_Do)")):
-            found = _retarget(lambda x, scaled=scaled, g=g: scaled(g, x), controller, problem, target, 0.05, 20.0)
-            # the first -3 dB crossing jumps where a sag dips under it: Brent then lands on the jump, not the target
-            if found is None or not abs(loop_bandwidth_hz(controller, problem, found[0]) / target - 1) < 1e-4:
-                continue
-            text = f"{words}, with the {part} scaled by {found[1]:.4g}, so that the implemented loop's bandwidth is {target:g} Hz"
-            sag = _sag_db(controller, problem, found[0], target)
-            if not _looks_passive(controller, [problem, *scenarios], found[0]):
-                fallback.append((2, found[0], f"{text}; but it is not passive in every scenario"))
-            elif sag > SAG_DB:
-                fallback.append((1, found[0], f"{text}; but its |H| falls {sag:.2g} dB below 0 dB under {target / 2:g} Hz, so it "
-                                              "misses the bandwidth target itself"))
-            else:
-                return found[0], text
+        kpis.append(g.KPi)
+        if (hit := _retargeted(controller, problem, target, scenarios, delta, g, words, fallback)) is not None:
+            return hit
+    for g, words in _backed_off_rules(problem.ideal().with_bandwidth(target), min(kpis)):
+        if (hit := _retargeted(controller, problem, target, scenarios, delta, g, words, fallback)) is not None:
+            return hit
     if fallback:
-        _, g, text = min(fallback, key=lambda t: t[0])
+        bad, g, text = min(fallback, key=lambda t: t[0])
+        if bad == 2:
+            text += (f" (no rule's design, nor the derived one with K_Pi slowed from {min(kpis):.4g} to "
+                     f"{max(min(kpis) / 4.0, 1.5 * problem.plant.inertia):.4g} N m s/rad, passes every scenario)")
         return g, text
     return first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)"
+
+
+def _retargeted(controller: Controller, problem: Problem, target: float, scenarios: Sequence[Problem], delta: float,
+                g: CPIDGains, words: str, fallback: list[tuple[int, Gains, str]]) -> tuple[Gains, str] | None:
+    """Rule design ``g`` retargeted on the implemented loop (inner PI, else outer PID scaled): the first that
+    passes every scenario without a sag, or None with the others appended to ``fallback`` (see :func:`_cpid_reference`)."""
+    for scaled, part in ((_inner_scaled, "inner PI (K_Pi, K_Ii)"), (_outer_scaled, "outer PID (K_Po, K_Io, K_Do)")):
+        found = _retarget(lambda x, scaled=scaled: scaled(g, x), controller, problem, target, 0.05, 20.0)
+        # the first -3 dB crossing jumps where a sag dips under it: Brent then lands on the jump, not the target
+        if found is None or not abs(loop_bandwidth_hz(controller, problem, found[0]) / target - 1) < 1e-4:
+            continue
+        text = f"{words}, with the {part} scaled by {found[1]:.4g}, so that the implemented loop's bandwidth is {target:g} Hz"
+        sag = _sag_db(controller, problem, found[0], target)
+        short = scenario_shortfall(controller, problem, [problem, *scenarios], found[0], delta)
+        if short:
+            fallback.append((2, found[0], f"{text}; but it {short}"))
+        elif sag > SAG_DB:
+            fallback.append((1, found[0], f"{text}; but its |H| falls {sag:.2g} dB below 0 dB under {target / 2:g} Hz, so it "
+                                          "misses the bandwidth target itself"))
+        else:
+            return found[0], text
+    return None
 
 
 def worst_re_z(controller: Controller, problems: Sequence[Problem], gains: Gains) -> float:
@@ -368,7 +427,27 @@ def worst_re_z(controller: Controller, problems: Sequence[Problem], gains: Gains
     return min(lows, default=math.inf)
 
 
-def _looks_passive(controller: Controller, problems: Sequence[Problem], gains: Gains) -> bool:
-    """Stable with ``Re Z >= 0`` on the certified band in every problem (a dense float grid: a choice among
-    candidates, which the tuner then proves or refutes)."""
-    return worst_re_z(controller, problems, gains) >= -1e-12
+def scenario_words(problem: Problem, q: Problem) -> str:
+    """A scenario of ``problem`` in words, as :mod:`sea_tune.tuning.scenarios` names it (``"nominal"``,
+    ``"delay 2, inertia -10 %, damping -10 %, stiffness +10 %"``), from its delay and plant."""
+    parts = [] if q.implementation.delay_samples == problem.implementation.delay_samples else [f"delay {q.implementation.delay_samples}"]
+    if q.controller_plant is not None:
+        parts += [f"{key} {100 * (getattr(q.plant, key) / getattr(problem.plant, key) - 1):+.3g} %" for key in ("inertia", "damping", "stiffness")]
+    return ", ".join(parts) or "nominal"
+
+
+def scenario_shortfall(controller: Controller, problem: Problem, problems: Sequence[Problem], gains: Gains, delta: float) -> str:
+    """Empty if the loop is stable with spectral radius ``<= 1 - delta`` and ``Re Z >= 0`` on the certified band
+    in every one of ``problems`` (scenarios of ``problem``; float figures, a choice among candidates that the
+    tuner then proves or refutes), else what fails first, in words with the scenario and its figure."""
+    for q in problems:
+        cl = closed_loop(controller, q, gains)
+        rho = cl.spectral_radius()
+        if not cl.stable:
+            return f"is unstable in the scenario {scenario_words(problem, q)} (spectral radius {rho:.6g})"
+        if rho > 1 - delta:
+            return f"decays too slowly in the scenario {scenario_words(problem, q)} (spectral radius {rho:.6g} > 1 - {delta:g})"
+        low, at = cl.min_re_z(0.0, q.implementation.passivity_hz)
+        if low < -1e-12:
+            return f"is not passive in the scenario {scenario_words(problem, q)} (Re Z = {low:.3g} N m s/rad at {at:.3g} Hz)"
+    return ""

@@ -16,16 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from itertools import product
 
+from ..design.reference import STABILITY_DELTA as STABILITY_DELTA  # the reference meets it: defined there
 from ..errors import ParameterError
 from ..model.problem import Problem
 from .spec import SCENARIO_KEYS, TuneSpec
 
 #: the default relative model error on the implementation model: +-10 % in inertia, damping and stiffness
 ROBUSTNESS_DEFAULT = 0.1
-#: every mode of a robust design decays by at least this much per sample in every scenario (spectral radius
-#: <= 1 - delta): a time constant of at most 1e4 samples (10 s at 1 kHz), ten times slower than the default
-#: leaky integrator's own (leak 0.999); a marginal loop (spectral radius 1 - 6e-14) fails it
-STABILITY_DELTA = 1e-4
 #: the passivity margin of a robust design: this fraction of the reference design's smallest Re Z on the
 #: certified band over every scenario (so that the reference meets it by construction)
 PASSIVITY_FRACTION = 0.01
