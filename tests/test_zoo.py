@@ -195,3 +195,63 @@ def test_an_empty_front_exits_1_with_the_reason(monkeypatch, capsys):
     assert "0/0 certified" in cap.out and "the loud anchor is infeasible: infeasible: resonance peak" in cap.out
     assert "empty front" in cap.err and "0.97 dB" in cap.err
     assert Curve("pd-dob", ()).why_empty.startswith("no points: the anchors and the reference design leave no range")
+
+
+def _robust_scenarios(prob):
+    from sea_tune.tuning.scenarios import scenarios_of
+    from sea_tune.tuning.spec import spec_from_problem
+
+    return scenarios_of(prob, spec_from_problem(prob))
+
+
+def test_scenario_words_name_the_scenarios_as_the_tuner_does():
+    """The reference's failure words name a scenario from its problem alone: the same names as the tuner's."""
+    from sea_tune.design.reference import scenario_words
+
+    prob = st.load_problem(_zoo("kong_compact_rotary"))
+    scen = _robust_scenarios(prob)
+    assert len(scen) == 18 and [scenario_words(prob, sc.problem) for sc in scen] == [sc.name for sc in scen]
+
+
+def test_derived_cpid_backs_off_its_inner_loop_until_every_scenario_passes():
+    """finger_haptic (1e-3 kg m^2, 5 N m/rad, 5.6 Hz at 1 kHz): the slowest rule's inner PI (K_Pi = 8 j_m w_n) is
+    unstable at delay 2 with -10 % inertia; 2^(-1/8) of it is stable with the margin and passive in all 18."""
+    from sea_tune.design.reference import (
+        BACKOFF_STEP,
+        STABILITY_DELTA,
+        _retargeted,
+        cpid_rules,
+        reference_design,
+        scenario_shortfall,
+    )
+
+    prob = st.load_problem(_zoo("finger_haptic"))
+    cpid, scen = st.get_controller("cpid"), [sc.problem for sc in _robust_scenarios(prob)]
+    gains, src = reference_design(cpid, prob, None, scen[1:])
+    kpi0 = 8 * prob.plant.inertia * prob.plant.omega_n
+    assert "slowed for robustness" in src and "2^(-1/8)" in src and "bandwidth is 5.6 Hz" in src
+    assert gains.KPi == pytest.approx(kpi0 / BACKOFF_STEP) and gains.KIi == pytest.approx(0.5 * gains.KPi)
+    assert scenario_shortfall(cpid, prob, scen, gains, STABILITY_DELTA) == ""
+    assert st.closed_loop(cpid, prob, gains).bandwidth_hz() == pytest.approx(5.6, rel=1e-4)
+    # the rule's own design, before the back-off, fails: unstable in a delay-2, -10 % inertia corner
+    rule, words = next(cpid_rules(prob.ideal()))
+    assert "8 x 11.3 Hz" in words and rule.KPi == pytest.approx(kpi0)
+    fallback: list = []
+    assert _retargeted(cpid, prob, 5.6, scen[1:], STABILITY_DELTA, rule, "rule", fallback) is None
+    assert any("is unstable in the scenario delay 2, inertia -10 %" in words for _, _, words in fallback)
+
+
+def test_a_reference_that_fails_a_scenario_says_which_with_figures(monkeypatch):
+    """With no back-off allowed, finger_haptic's reference is the rule's design, and its words name the failing
+    scenario with its spectral radius and the range of K_Pi that was tried."""
+    from sea_tune.design import reference
+
+    monkeypatch.setattr(reference, "BACKOFF_STEPS", 0)
+    reference._MEMO.clear()
+    prob = st.load_problem(_zoo("finger_haptic"))
+    try:
+        _, src = reference.reference_design(st.get_controller("cpid"), prob, None, [sc.problem for sc in _robust_scenarios(prob)[1:]])
+    finally:
+        reference._MEMO.clear()
+    assert "but it is unstable in the scenario delay 2, inertia -10 %, damping -10 %, stiffness -10 % (spectral radius 1.01" in src
+    assert "slowed from 0.5657 to 0.5657 N m s/rad, passes every scenario" in src

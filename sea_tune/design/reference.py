@@ -388,7 +388,7 @@ def _cpid_reference(controller: Controller, problem: Problem, target: float,
         bad, g, text = min(fallback, key=lambda t: t[0])
         if bad == 2:
             text += (f" (no rule's design, nor the derived one with K_Pi slowed from {min(kpis):.4g} to "
-                     f"{max(min(kpis) / 4.0, 1.5 * problem.plant.inertia):.4g} N m s/rad, passes every scenario)")
+                     f"{max(min(kpis) / BACKOFF_STEP**BACKOFF_STEPS, 1.5 * problem.plant.inertia):.4g} N m s/rad, passes every scenario)")
         return g, text
     return first[0], f"{first[1]} (no scaling of it reaches {target:g} Hz on the implemented loop; kept)"
 
