@@ -41,6 +41,20 @@ def test_expm_agrees_with_scipy():
         assert np.allclose(expm(a), scipy_expm(a), rtol=1e-12, atol=1e-13 * np.abs(scipy_expm(a)).max())
 
 
+def test_expm_of_a_stack_is_each_matrix_expm_with_its_own_scaling():
+    """The batched exponential (a step response's 600 times at once) is the per-matrix one, norms 0 to 3e3 mixed."""
+    rng = np.random.default_rng(2)
+    base = rng.normal(size=(6, 6)) - 4.0 * np.eye(6)
+    scales = np.array([0.0, 1e-3, 0.3, 1.0, 5.0, 40.0, 3e3, 0.7, 2e2])  # squarings from 0 to about 14, out of order
+    stack = base[None] * scales[:, None, None]
+    got = expm(stack)
+    assert got.shape == stack.shape
+    for a, e in zip(stack, got):
+        np.testing.assert_allclose(e, expm(a), rtol=1e-14, atol=1e-15 * np.abs(expm(a)).max())
+        np.testing.assert_allclose(e, scipy_expm(a), rtol=1e-12, atol=1e-13 * np.abs(scipy_expm(a)).max())
+    assert expm(np.zeros((0, 3, 3))).shape == (0, 3, 3)
+
+
 def test_analyze_json_has_the_step_figures_of_all_nine(analysis):
     rows = {r["name"]: r for r in analysis["controllers"]}
     assert set(rows) == set(PAPER_CONTROLLERS)

@@ -73,8 +73,12 @@ def expm(a: np.ndarray) -> np.ndarray:
 
     With ``||a / 2^s||_1 <= 1/2`` the truncation is below ``2^-19 / 19!``, far under the rounding,
     so this agrees with ``scipy.linalg.expm`` to rounding (tested) without importing scipy.
+    A stack ``(m, n, n)`` gives the stack of exponentials, each scaled by its own norm: the same
+    figures as one call per matrix, in one batched product per term.
     """
     a = np.asarray(a, float)
+    if a.ndim == 3:
+        return _expm_stack(a)
     nrm = float(np.abs(a).sum(axis=0).max()) if a.size else 0.0
     s = max(0, math.ceil(math.log2(nrm / 0.5))) if nrm > 0.5 else 0
     b = a / 2.0**s
@@ -85,6 +89,25 @@ def expm(a: np.ndarray) -> np.ndarray:
         out = out + term
     for _ in range(s):
         out = out @ out
+    return out
+
+
+def _expm_stack(a: np.ndarray) -> np.ndarray:
+    """:func:`expm` of each matrix of the stack ``a``, grouped by the number of squarings it takes."""
+    nrm = np.abs(a).sum(axis=1).max(axis=1) if a.size else np.zeros(a.shape[0])
+    squarings = np.array([max(0, math.ceil(math.log2(x / 0.5))) if x > 0.5 else 0 for x in nrm], int)
+    out = np.empty_like(a)
+    for s in np.unique(squarings):
+        idx = np.flatnonzero(squarings == s)
+        b = a[idx] / 2.0 ** int(s)
+        term = np.broadcast_to(np.eye(a.shape[1]), b.shape)
+        group = term.copy()
+        for i in range(1, 19):
+            term = term @ b / i
+            group = group + term
+        for _ in range(s):
+            group = group @ group
+        out[idx] = group
     return out
 
 
@@ -215,15 +238,10 @@ class StepSystem:
         p = self.Ac.shape[0]
         aug = np.zeros((p + 1, p + 1))
         aug[:p, :p], aug[:p, p] = self.Ac, self.Bc
-        c = np.empty((s.size, self.M.shape[0]))
-        d = np.empty(s.size)
-        for i, si in enumerate(s):
-            e = expm(aug * si)
-            lead = self.Cc @ e[:p, :p] @ self.P
-            held = float(self.Cc @ e[:p, p]) + self.Dc
-            c[i] = lead + held * self.F
-            d[i] = held * self.g
-        return c, d
+        e = expm(aug[None] * s[:, None, None])  # one batched exponential: the report asks for 600 times a loop
+        held = (self.Cc @ e[:, :p, p:])[:, 0] + self.Dc
+        c = self.Cc @ e[:, :p, :p] @ self.P + held[:, None] * self.F
+        return c, held * self.g
 
     def derivatives(self, s: float, x: np.ndarray, order: int = 2) -> list[float]:
         """``y, y', ..., y^(order)`` at ``t_k + s`` from the knot state ``x`` (s in ``[0, h]``)."""
