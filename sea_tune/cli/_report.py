@@ -39,4 +39,4 @@ def write(args: argparse.Namespace, result: Any, problem: Any, gains: Any = None
     from ..report.folder import write_files
 
     rep = build_report(result, problem, gains=gains, command=f"sea-tune {args.command}")
-    write_files(rep.files(), args.report, args.force)
+    write_files(rep.files(parallel=True), args.report, args.force)  # two cores: PNGs drawn beside the SVGs

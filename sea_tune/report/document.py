@@ -83,9 +83,20 @@ class Report:
             self._cache[key] = _render(self.figure(name), "png")
         return self._cache[key]
 
-    def files(self) -> dict[str, bytes]:
-        """Every file of the report's folder, by name: ``index.html``, ``report.md``, and each figure's SVG and PNG."""
-        out = {"index.html": self.html().encode("utf-8"), "report.md": self.markdown().encode("utf-8")}
+    def files(self, parallel: bool = False) -> dict[str, bytes]:
+        """Every file of the report's folder, by name: ``index.html``, ``report.md``, and each figure's SVG and PNG.
+
+        ``parallel``: the PNGs are drawn in a forked child while this process
+        draws the SVGs (:mod:`.parallel`; serially where a fork is not safe).
+        The files are the same either way.
+        """
+        from .parallel import Forked
+
+        todo = [(f.name, f.figure) for f in self.figures if f"png:{f.name}" not in self._cache] if parallel else []
+        with Forked(todo, lambda fig: _render(fig, "png")) as child:
+            out = {"index.html": self.html().encode("utf-8"), "report.md": self.markdown().encode("utf-8")}
+            for name, data in child.result().items():
+                self._cache[f"png:{name}"] = data
         for f in self.figures:
             out[f"{f.name}.svg"] = self.svg(f.name).encode("utf-8")
             out[f"{f.name}.png"] = self.png(f.name)
@@ -136,10 +147,13 @@ def _render(fig: Any, fmt: str) -> bytes:
 
 _PROLOGUE = re.compile(r"\A.*?(?=<svg)", re.S)
 _METADATA = re.compile(r"<metadata>.*?</metadata>\s*", re.S)
-_XMLNS = re.compile(r'\s+xmlns(?::\w+)?="[^"]*"')
-_IDS = re.compile(r'\bid="([^"]+)"')
+# Each pattern starts with a literal, which the regex engine scans for quickly: a leading \s+ or \b made the
+# three passes over a megabyte of SVG cost 0.1 s. What those two meant is checked by hand (_boundary, _drop_xmlns).
+_XMLNS = re.compile(r'xmlns(?::\w+)?="[^"]*"')
+_IDS = re.compile(r'id="([^"]+)"')
 _LINKS = re.compile(r'<a xlink:href="#([^"]+)"[^>]*>')
-_REFS = re.compile(r'(\bid="|url\(#|href="#)([^")]+)')
+_REFS = re.compile(r'(id="|url\(#|href="#)([^")]+)')
+_WORD = re.compile(r"\w")
 
 
 def inline_svg(svg: str, prefix: str, hover: dict[str, str] | None = None) -> str:
@@ -151,13 +165,37 @@ def inline_svg(svg: str, prefix: str, hover: dict[str, str] | None = None) -> st
     its hover text (``hover``: row id to text).
     """
     s = _METADATA.sub("", _PROLOGUE.sub("", svg, count=1))
-    s = _XMLNS.sub("", s).replace(' target="_blank"', "")  # a marker's link is to a row of this page: stay on it
-    ids = set(_IDS.findall(s))
-    # a reference to one of the figure's own ids gets the prefix too; a link to the page (a table row) does not
-    s = _REFS.sub(lambda m: f"{m[1]}{prefix}-{m[2]}" if m[1] == 'id="' or m[2] in ids else m[0], s)
+    s = _drop_xmlns(s).replace(' target="_blank"', "")  # a marker's link is to a row of this page: stay on it
+    ids = {m[1] for m in _IDS.finditer(s) if _boundary(s, m.start())}
+
+    def ref(m: re.Match[str]) -> str:
+        # a reference to one of the figure's own ids gets the prefix too; a link to the page (a table row) does not
+        if m[1] == 'id="':
+            return f"{m[1]}{prefix}-{m[2]}" if _boundary(s, m.start()) else m[0]
+        return f"{m[1]}{prefix}-{m[2]}" if m[2] in ids else m[0]
+
+    s = _REFS.sub(ref, s)
     if hover:
         s = _LINKS.sub(lambda m: m[0] + (f"<title>{_e(hover[m[1]])}</title>" if m[1] in hover else ""), s)
     return s
+
+
+def _boundary(s: str, i: int) -> bool:
+    """Whether a word starts at ``s[i]`` (regex ``\\b`` before a letter): no word character just before it."""
+    return i == 0 or _WORD.match(s, i - 1) is None
+
+
+def _drop_xmlns(s: str) -> str:
+    """``s`` without its namespace declarations, each with the white space before it (one without any is kept)."""
+    parts, last = [], 0
+    for m in _XMLNS.finditer(s):
+        j = m.start()
+        while j > last and s[j - 1].isspace():
+            j -= 1
+        if j < m.start():
+            parts.append(s[last:j])
+            last = m.end()
+    return "".join(parts) + s[last:]
 
 
 def _e(x: Any) -> str:

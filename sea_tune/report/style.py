@@ -67,6 +67,7 @@ RC: dict[str, Any] = {
     "svg.hashsalt": "sea_tune",  # element ids that do not change between two runs of the same report
     "font.size": 9.5,
     "axes.titlesize": 10.5,
+    "axes.titley": 1.0,  # the title's place, fixed: no tick labels on top to avoid, and auto-placing cost 15 % of a draw
     "axes.labelsize": 9.5,
     "legend.fontsize": 8,
     "axes.grid": True,
