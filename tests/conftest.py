@@ -98,10 +98,39 @@ ACCEPTANCE = (
     "tests/test_service_acceptance.py::test_the_page_in_chromium_uploads_solves_plots_and_downloads_a_header_that_compiles",
     "tests/test_service_acceptance.py::test_load_200_jobs_50_pollers",
     "tests/test_service_acceptance.py::test_dask_scheduler_gives_a_pareto_job_identical_to_the_local_pool",
+    # fast-tier tests of 9-16 s with fast siblings (a fresh clone's fast tier took 297 s of pytest on a quiet machine):
+    # the three executors on one front (fast: the pool fixture's fronts), the nominal implementation front (acceptance:
+    # the robust 20-point fronts), the nominal cpid at its reference's overshoot - 1 % (acceptance: the robust one), the
+    # CLI's infeasible exit 1 (fast: test_trust_numbers' and test_noise_rms' infeasibility words), seed 3 with one start
+    # (fast: seed 7 with eight)
+    "tests/test_fronts.py::test_executors_agree_bit_for_bit",
+    "tests/test_fronts.py::test_implementation_model_front",
+    "tests/test_step_tuning.py::test_the_reference_cpid_bound_is_then_met_by_a_certified_design",
+    "tests/test_cli.py::test_solve_infeasible_exit_1_with_conflict_in_words",
+    "tests/test_tuner.py::test_answer_does_not_depend_on_seed_or_starts_implementation[3-1]",
+    # and, 511 s of fast-tier test time being too close to 5 minutes on two workers: the limit-value fuzzing of both
+    # models (fast: test_tune_limit_boundaries and the other bad-input cases), mrac certified at delay n and n+1
+    # (fast: the other eight), notebooks 04 and 05 (fast: 01 and 02), the 10 s wait for an unreachable scheduler, and
+    # an infeasibility naming its scenario (fast: test_noise_rms' and test_objective's infeasibility words)
+    "tests/test_bad_input.py::test_values_at_the_limits_run",
+    "tests/test_implementation.py::test_tuned_designs_are_certified_at_delay_n_and_n_plus_1[mrac]",
+    "tests/test_notebooks.py::test_notebook_executes_with_its_figures_in_under_a_minute[04-fronts]",
+    "tests/test_notebooks.py::test_notebook_executes_with_its_figures_in_under_a_minute[05-bench]",
+    "tests/test_fronts.py::test_unreachable_scheduler_is_a_user_error_within_10_s",
+    "tests/test_trust_numbers.py::test_an_infeasibility_quotes_the_scenario_that_fails",
 )
 
 
+#: the modules that take longest, run first: with ``--dist loadfile`` (each module on one worker, so that its
+#: fixtures are computed once) the tier ends when its last module does, so the long ones must not come last
+LONG_FIRST = ("test_zoo.py", "test_implementation.py", "test_tuner.py", "test_fronts.py", "test_firmware.py",
+              "test_bench_truth.py", "test_export_safety.py", "test_robust_default.py", "test_objective.py",
+              "test_cli.py", "test_report_cli.py", "test_report.py")  # the fast tier's per-module sums, largest first
+
+
 def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONG_FIRST)}
+    items.sort(key=lambda it: rank.get(it.nodeid.split("::")[0].rsplit("/", 1)[-1], len(rank)))  # stable: order kept
     for item in items:
         if item.nodeid.startswith(ACCEPTANCE):
             item.add_marker(pytest.mark.acceptance)
