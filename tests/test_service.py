@@ -239,3 +239,15 @@ def test_a_result_sent_just_before_the_process_ends_is_kept():
     pool.store, pool._running = Store(), {7: _Running(Proc(), Conn())}
     pool._collect()
     assert pool.store.finished == [(7, "done", '{"status": "ok"}', None)] and not pool._running
+
+
+@pytest.mark.parametrize(("kind", "options"), [("solve", {"controller": "nope"}), ("analyze", {"controller": ["pd", "pd-dob-dob"]})])
+def test_an_unknown_controller_is_a_422_with_the_cli_message(server, kind, options):
+    """Refused at submission, with the command line's words, not queued to fail later."""
+    before = len(server.client.get("/api/jobs").json())
+    r = server.client.post("/api/jobs", json={"kind": kind, "problem": DEFAULT_TEXT, "options": options})
+    bad = options["controller"] if isinstance(options["controller"], str) else options["controller"][-1]
+    cli = subprocess.run([sys.executable, "-m", "sea_tune.cli", kind, "--controller", bad], capture_output=True, text=True)
+    said = cli.stderr.strip().split("error: ", 1)[1]
+    assert r.status_code == 422 and r.json() == {"status": "error", "message": said}, (r.json(), cli.stderr)
+    assert len(server.client.get("/api/jobs").json()) == before

@@ -114,6 +114,7 @@ def _job_routes(app: FastAPI, store: Store, pool: Any) -> None:
             options = OPTIONS[body.kind].model_validate(body.options).model_dump()
         except ValidationError as exc:
             raise HTTPException(422, f"options of a {body.kind} job: {_one_line(exc)}") from None
+        _check_controllers(options.get("controller"))
         if isinstance(body.problem, str):
             prob = check_problem(body.problem)
             row, _ = store.add_problem(prob.name, body.problem)
@@ -243,3 +244,15 @@ def _plotly() -> bytes:
         return (resources.files("plotly") / "package_data" / "plotly.min.js").read_bytes()
     except (ModuleNotFoundError, FileNotFoundError):
         raise HTTPException(500, "plotly is not installed: pip install 'sea_tune[serve]'") from None
+
+
+def _check_controllers(names: Any) -> None:
+    """An unknown controller is a 422 at submission, with the CLI's message, not a job that fails later."""
+    from ..errors import SeaTuneError
+    from ..model.controllers import get_controller
+
+    for name in [names] if isinstance(names, str) else names or []:
+        try:
+            get_controller(name)
+        except SeaTuneError as exc:
+            raise HTTPException(422, " ".join(str(exc).splitlines())) from None
