@@ -158,6 +158,31 @@ def test_the_nlp_step_response_is_the_analysis_one(prob):
     _nlp_against_analysis(prob, SampledTerms, times, None)
 
 
+def test_the_reference_rise_check_is_the_constraints_own(prob):
+    """The rise target is y(t) >= 0.9 y_ss at t from the step (dead time included), not the 10-90 % rise time:
+    a time between the two is missed by the reference, and said so."""
+    from sea_tune.tuning.step_targets import RISE_LEVEL, reference_misses
+
+    loop = closed_loop(get_controller("cpid"), prob, resolve(prob, get_controller("cpid"), TuneSpec(robustness=0)).reference_gains)
+    sys, info = loop.step_system, loop.step_info()
+    t = np.linspace(0, 3e-3 * info.rise_time_ms, 30001)
+    t90 = 1e3 * t[np.argmax(sys.response(t) >= RISE_LEVEL * sys.dc_gain)]
+    assert info.rise_time_ms < t90
+    between = 0.5 * (info.rise_time_ms + t90)
+    said = reference_misses(TuneSpec(rise_time_ms=between), loop)
+    assert len(said) == 1 and f"by {between:g} ms" in said[0]
+    assert reference_misses(TuneSpec(rise_time_ms=t90 * 1.01), loop) == []
+
+
+def test_a_loose_ideal_settling_target_widens_the_knots():
+    """On the ideal loop the knots are 30 a reference peak time, widened so that a long target stays posable."""
+    ideal = load_problem(None).ideal()
+    r = resolve(ideal, get_controller("cpid"), TuneSpec(settling_time_ms=4000.0))
+    con = r.constraints[-1]
+    assert con.kind is ConstraintKind.STEP_SETTLING and con.times_s[0] == pytest.approx(4.0)
+    assert con.knot_s == pytest.approx(4.0 / (0.9 * 1500)) and len(con.times_s) <= 1501
+
+
 def test_the_nlp_ideal_step_response_is_the_analysis_one(prob):
     """The symbolic exact discretisation of the continuous loop (scaled Taylor exponentials, knots and off-knot
     times) evaluated at a design equals the analysis' step response of the ideal loop."""

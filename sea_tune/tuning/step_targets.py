@@ -90,8 +90,12 @@ def reference_misses(spec: TuneSpec, ref_loop: Any) -> list[str]:
         out.append(f"it overshoots {info.overshoot_pct:.3g} % > {spec.overshoot_pct:g} %")
     if spec.settling_time_ms is not None and not info.settling_time_ms <= spec.settling_time_ms:
         out.append(f"it settles in {info.settling_time_ms:.3g} ms > {spec.settling_time_ms:g} ms")
-    if spec.rise_time_ms is not None and not info.rise_time_ms <= spec.rise_time_ms:
-        out.append(f"it rises in {info.rise_time_ms:.3g} ms > {spec.rise_time_ms:g} ms")
+    if spec.rise_time_ms is not None:  # as the constraint has it: y(t) >= RISE_LEVEL y_ss at the time (from 0)
+        sys = ref_loop.step_system
+        level = float(sys.response(np.array([1e-3 * spec.rise_time_ms]))[0]) / sys.dc_gain
+        if not level >= RISE_LEVEL:
+            out.append(f"it reaches {100 * level:.3g} % of its final value by {spec.rise_time_ms:g} ms, "
+                       f"not {100 * RISE_LEVEL:g} %")
     return out
 
 
@@ -100,7 +104,7 @@ def step_constraints(spec: TuneSpec, problem: Problem, ref_loop: Any, sampled: b
     if spec.overshoot_pct is None and spec.settling_time_ms is None and spec.rise_time_ms is None:
         return []
     info = ref_loop.step_info(spec.settling_band)
-    T = _knot_s(problem, ref_loop, info)
+    T = _knot_s(problem, ref_loop, info, spec)
     _check_reachable(spec, problem, T)
     peak_s = 1e-3 * info.peak_time_ms if math.isfinite(info.peak_time_ms) else 50 * T
     settle_s = 1e-3 * info.settling_time_ms if math.isfinite(info.settling_time_ms) else MAX_KNOTS * T
@@ -127,13 +131,17 @@ def step_constraints(spec: TuneSpec, problem: Problem, ref_loop: Any, sampled: b
     return out
 
 
-def _knot_s(problem: Problem, ref_loop: Any, info: Any) -> float:
+def _knot_s(problem: Problem, ref_loop: Any, info: Any, spec: TuneSpec) -> float:
     """The knot spacing of the step grids, s: the sampling period, or on the ideal loop
-    :data:`IDEAL_PEAK_KNOTS` a reference peak time (a tenth of its rise time where it has no peak)."""
+    :data:`IDEAL_PEAK_KNOTS` a reference peak time (a tenth of its 10-90 % rise time where it does not overshoot),
+    widened so that a settling or rise target lies within nine tenths of :data:`MAX_KNOTS` knots."""
     if problem.implementation is not None:
         return problem.implementation.period_s
-    if math.isfinite(info.peak_time_ms) and info.peak_time_ms > 0:
-        return 1e-3 * info.peak_time_ms / IDEAL_PEAK_KNOTS
-    if math.isfinite(info.rise_time_ms) and info.rise_time_ms > 0:
-        return 1e-4 * info.rise_time_ms
-    return float(ref_loop.step_system.h)
+    if info.overshoot_pct > 0 and math.isfinite(info.peak_time_ms) and info.peak_time_ms > 0:
+        h = 1e-3 * info.peak_time_ms / IDEAL_PEAK_KNOTS
+    elif math.isfinite(info.rise_time_ms) and info.rise_time_ms > 0:
+        h = 1e-4 * info.rise_time_ms
+    else:
+        h = float(ref_loop.step_system.h)
+    asked = [t for t in (spec.settling_time_ms, spec.rise_time_ms) if t is not None]
+    return max([h] + [1e-3 * t / (0.9 * MAX_KNOTS) for t in asked])

@@ -1,7 +1,7 @@
 """The checks of the step-response targets: a float screen for the cuts, then the proof.
 
 Each target of :data:`~sea_tune.tuning.constraints.STEP_KINDS` holds on the
-nominal sampled loop. The screen evaluates the float step response (exact
+nominal loop, sampled or ideal. The screen evaluates the float step response (exact
 between samples) at every knot and :data:`SCREEN_CELLS` points of every
 interval up to its decay horizon; where it violates the target, its worst
 local extrema (at most :data:`CUTS`) are the check's violations: times (s)

@@ -33,10 +33,11 @@ from ...tolerances import TOLERANCES
 
 #: a time within this fraction of a sample of a sample instant is that sample (the grid's rounding)
 SNAP = 1e-9
-#: Taylor terms of :func:`expm_sx`, and the 1-norm its scaled argument has at the reference design: a gain
-#: change that grows the norm tenfold leaves the truncation below 1.25^15 / 15! = 2e-11
+#: Taylor terms of :func:`expm_sx`, and the 1-norm its scaled argument has at the reference design: the default
+#: gain bounds allow 100x per gain, and a hundredfold norm leaves the truncation at 0.78^15 / 15! = 2e-14
+#: (four squarings more than a norm of 1/8 would take; each is one product, the terms cost fourteen)
 TAYLOR_TERMS = 14
-TAYLOR_NORM = 0.125
+TAYLOR_NORM = 2.0**-7
 
 
 def _split(times: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
