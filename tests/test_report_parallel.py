@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 import pytest
 
@@ -86,3 +87,13 @@ def test_the_parallel_report_is_the_serial_one_byte_for_byte(forking, monkeypatc
     assert list(both) == list(serial)
     assert all(both[k] == serial[k] for k in serial)
     assert rep.png("bode") is both["bode.png"]  # kept: asked again, not drawn again
+
+
+@posix
+def test_a_child_stuck_past_the_deadline_is_killed_and_gives_nothing(forking, monkeypatch):
+    monkeypatch.setattr(parallel, "RESULT_TIMEOUT_S", 0.5)
+    t0 = time.monotonic()
+    with Forked([("a", 1)], lambda x: threading.Event().wait(60) or b"") as child:
+        pid = child.pid
+        assert child.result() == {}
+    assert time.monotonic() - t0 < 5.0 and _gone(pid)

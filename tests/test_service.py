@@ -7,10 +7,12 @@ tests/test_service_acceptance.py, in the acceptance tier.
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -251,3 +253,87 @@ def test_an_unknown_controller_is_a_422_with_the_cli_message(server, kind, optio
     said = cli.stderr.strip().split("error: ", 1)[1]
     assert r.status_code == 422 and r.json() == {"status": "error", "message": said}, (r.json(), cli.stderr)
     assert len(server.client.get("/api/jobs").json()) == before
+
+
+def test_a_foreign_host_is_refused_without_a_token(server):
+    """DNS rebinding: another site's name resolved to 127.0.0.1 is that site's origin, not this server's."""
+    for host in ("evil.example", "evil.example:8000", "127.0.0.1.evil.example", "localhost.evil.example"):
+        r = server.client.get("/api/problems", headers={"Host": host})
+        assert r.status_code == 403 and "Host" in r.json()["message"], host
+    for host in ("localhost", f"127.0.0.1:{server.url.rsplit(':', 1)[1]}", "[::1]:80"):
+        assert server.client.get("/api/problems", headers={"Host": host}).status_code == 200, host
+
+
+def test_the_dispatcher_survives_an_error_and_a_wake_never_blocks(capsys):
+    """A database error in one round is said and retried, not the end of the queue; a claimed job whose process
+    cannot start fails with the reason; 100 000 wakes with no reader return at once."""
+    from sea_tune.service import worker
+
+    class Store:
+        def __init__(self):
+            self.calls, self.finished = 0, []
+
+        def claim(self):
+            self.calls += 1
+            if self.calls == 1:
+                raise RuntimeError("database is locked")
+            return {"id": 3, "kind": "analyze", "problem_text": "", "options": {}} if self.calls == 2 else None
+
+        def finish(self, jid, state, result=None, message=None):
+            self.finished.append((jid, state, message))
+
+    pool = worker.Pool.__new__(worker.Pool)
+    pool.store, pool.workers, pool._running, pool._cancel = Store(), 1, {}, set()
+    pool._lock, pool._stop = threading.Lock(), threading.Event()
+    pool._wake_r, pool._wake_w = os.pipe()
+    os.set_blocking(pool._wake_w, False)
+
+    def no_fork(job):
+        raise OSError(24, "Too many open files")
+
+    pool._start = no_fork
+    rounds = []
+    real = pool._round
+
+    def counted():
+        rounds.append(1)
+        if len(rounds) == 4:
+            pool._stop.set()
+        real()
+
+    pool._round = counted
+    pool._loop()
+    assert pool.store.finished == [(3, "failed", "the job's process could not start: OSError: [Errno 24] Too many open files")]
+    err = capsys.readouterr().err
+    assert "dispatcher: RuntimeError: database is locked; retrying" in err and "OSError" in err
+    t0 = time.monotonic()
+    for _ in range(100_000):
+        pool.wake()
+    assert time.monotonic() - t0 < 5.0
+
+
+def test_a_failed_begin_releases_the_write_lock(tmp_path):
+    """BEGIN IMMEDIATE fails when another process holds the database's write lock past the timeout: the store says
+    so, and its next write goes through once the other process lets go."""
+    import sqlite3
+
+    from sea_tune.service.storage import Store
+
+    store = Store(tmp_path / "jobs.sqlite")
+    store.add_problem("a", "x = 1")
+    other = sqlite3.connect(tmp_path / "jobs.sqlite", timeout=0, isolation_level=None)
+    other.execute("BEGIN IMMEDIATE")
+    real = store._db
+
+    def impatient():
+        db = real()
+        db.execute("PRAGMA busy_timeout = 50")
+        return db
+
+    store._db = impatient
+    with pytest.raises(sqlite3.OperationalError):
+        store.add_problem("b", "x = 2")
+    other.execute("ROLLBACK")
+    assert store._write.acquire(timeout=1.0)
+    store._write.release()
+    store.add_problem("c", "x = 3")

@@ -18,10 +18,15 @@ from __future__ import annotations
 
 import os
 import pickle
+import select
 import signal
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
+
+#: the child's figures come back within this (six PNGs take about 0.6 s), else it is killed and the caller draws them, s
+RESULT_TIMEOUT_S = 60.0
 
 __all__ = ["Forked", "can_fork"]
 
@@ -53,7 +58,12 @@ class Forked:
         if not items or not can_fork():
             return
         read, write = os.pipe()
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:  # no process to spare: the caller draws them itself
+            os.close(read)
+            os.close(write)
+            return
         if pid == 0:  # the child: draw, send, and leave at once (no exit handlers, no flushing of the parent's buffers)
             code = 1
             try:
@@ -74,8 +84,18 @@ class Forked:
         if self._fd is None:
             return {}
         fd, self._fd = self._fd, None
-        with os.fdopen(fd, "rb") as fh:
-            data = fh.read()
+        chunks, deadline = [], time.monotonic() + RESULT_TIMEOUT_S
+        with os.fdopen(fd, "rb", buffering=0) as fh:
+            while True:  # to the child's end of file, or the deadline: a child stuck on a lock must not hang us
+                left = deadline - time.monotonic()
+                if left <= 0 or not select.select([fh], [], [], left)[0]:
+                    self._reap(kill=True)
+                    return {}
+                chunk = fh.read(1 << 20)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+        data = b"".join(chunks)
         if self._reap() != 0:
             return {}
         try:

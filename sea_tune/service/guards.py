@@ -7,6 +7,10 @@
   as it streams in.
 - A state-changing request (POST, PUT, PATCH, DELETE) whose ``Origin`` (or
   ``Sec-Fetch-Site``) says another site sent it is a 403.
+- Without a token the server listens on loopback only, and a request whose
+  ``Host`` is not a loopback name is a 403: a page of another site whose name
+  was made to resolve to 127.0.0.1 (DNS rebinding) would otherwise be this
+  server's own origin.
 """
 
 from __future__ import annotations
@@ -52,6 +56,8 @@ class Guards:
         await self._limited(scope, receive, send)
 
     def _refusal(self, scope: Scope, headers: dict[str, str]) -> JSONResponse | None:
+        if self.token is None and not _loopback_host(headers.get("host", "")):
+            return error(403, "refused: the Host header does not name this loopback server (localhost, 127.0.0.1 or [::1])")
         if self.token is not None and scope["path"] not in PUBLIC:
             given = headers.get("authorization", "")
             ok = given.startswith("Bearer ") and hmac.compare_digest(given[7:].strip().encode(), self.token.encode())
@@ -89,6 +95,12 @@ class Guards:
             return messages.pop(0) if messages else await receive()
 
         await self.app(scope, replay, send)
+
+
+def _loopback_host(host: str) -> bool:
+    """``host`` (a Host header: name, optional port) names the loopback interface."""
+    name = host.rsplit(":", 1)[0] if not host.startswith("[") else host[: host.find("]") + 1]
+    return name.lower() in ("localhost", "[::1]") or name.startswith("127.") and name.replace(".", "").isdigit()
 
 
 def _same_origin(headers: dict[str, str]) -> bool:

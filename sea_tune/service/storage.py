@@ -80,8 +80,12 @@ class Store:
 
         def __enter__(self) -> sqlite3.Connection:
             self.store._write.acquire()
-            self.db = self.store._db()
-            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                self.db = self.store._db()
+                self.db.execute("BEGIN IMMEDIATE")  # may raise: another process held the write lock past the timeout
+            except BaseException:
+                self.store._write.release()  # else every later write of this process would wait for ever
+                raise
             return self.db
 
         def __exit__(self, t: Any, e: Any, tb: Any) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -106,6 +107,7 @@ class Pool:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_w, False)  # a full pipe already says "look": a wake never blocks the API
         self._thread = threading.Thread(target=self._loop, name="sea-tune-dispatcher", daemon=True)
 
     def start(self) -> None:
@@ -138,18 +140,29 @@ class Pool:
 
     def _loop(self) -> None:
         while not self._stop.is_set():
-            self._collect()
-            self._kill_cancelled()
-            while len(self._running) < self.workers and not self._stop.is_set():
-                job = self.store.claim()
-                if job is None:
-                    break
+            try:
+                self._round()
+            except Exception as exc:  # noqa: BLE001 - a locked database or a failed fork must not end the queue
+                print(f"sea-tune serve: dispatcher: {type(exc).__name__}: {exc}; retrying", file=sys.stderr, flush=True)
+                self._stop.wait(TICK_S)
+
+    def _round(self) -> None:
+        """Collect what ended, stop what was cancelled, start queued jobs into free slots, then wait a tick."""
+        self._collect()
+        self._kill_cancelled()
+        while len(self._running) < self.workers and not self._stop.is_set():
+            job = self.store.claim()
+            if job is None:
+                break
+            try:
                 self._start(job)
-            waitables = [self._wake_r] + [r.conn for r in self._running.values()] + \
-                [r.proc.sentinel for r in self._running.values()]
-            for w in wait(waitables, timeout=TICK_S):
-                if w == self._wake_r:
-                    os.read(self._wake_r, 4096)
+            except Exception as exc:  # claimed but not started: it fails with the reason, not left 'running'
+                self.store.finish(job["id"], "failed", message=f"the job's process could not start: {type(exc).__name__}: {exc}")
+                raise
+        waitables = [self._wake_r] + [r.conn for r in self._running.values()] + [r.proc.sentinel for r in self._running.values()]
+        for w in wait(waitables, timeout=TICK_S):
+            if w == self._wake_r:
+                os.read(self._wake_r, 4096)
 
     def _start(self, job: dict[str, Any]) -> None:
         mine, theirs = self._ctx.Pipe(duplex=False)

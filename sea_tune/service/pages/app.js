@@ -106,9 +106,13 @@ function showJob(id) {
 async function viaFetch(ev) {
   ev.preventDefault();
   const a = ev.currentTarget, r = await fetch(a.href, {headers: headers()});
+  if (!r.ok) { document.getElementById("job-message").textContent = (await r.json()).message; return; }
   const url = URL.createObjectURL(await r.blob());
-  const b = document.createElement("a"); b.href = url; b.download = a.hasAttribute("download") ? "" : undefined;
-  b.target = "_blank"; b.click();
+  const b = document.createElement("a"); b.href = url;
+  if (a.hasAttribute("download")) b.download = a.getAttribute("download") || a.href.split("/").pop();  // a file, named
+  else b.target = "_blank";  // the report: opened, not saved
+  b.click();
+  setTimeout(() => URL.revokeObjectURL(url), 60000);
 }
 async function pollJob(id) {
   while (current === id) {
@@ -124,7 +128,8 @@ function onJob(j) {
   document.getElementById("job-message").textContent = j.message || "";
   const row = document.querySelector('#job-list tr[data-id="' + j.id + '"] .state');
   if (row) row.textContent = j.state;
-  if (j.state === "done") { if (source) source.close(); drawJob(j); refreshJobs(); }
+  if (FINAL.includes(j.state) && source) { source.close(); source = null; }  // else it reconnects every 3 s
+  if (j.state === "done") { drawJob(j); refreshJobs(); }
 }
 function certificateOf(r) {
   const keep = ["status", "name", "controller", "passive", "min_re_z", "certificate", "binding", "gains", "message"];
