@@ -337,3 +337,23 @@ def test_a_failed_begin_releases_the_write_lock(tmp_path):
     assert store._write.acquire(timeout=1.0)
     store._write.release()
     store.add_problem("c", "x = 3")
+
+
+def test_a_job_past_its_time_limit_fails_and_frees_its_slot(tmp_path):
+    s = Server(tmp_path / "t.sqlite", "--workers", "1", "--job-timeout", "1").start()
+    try:
+        long = s.submit("pareto", {"controller": ["cpid"], "points": 30})
+        quick = s.submit("analyze", {"controller": ["pd"], "ideal": True})
+        t0 = time.monotonic()
+        got = s.wait(long["id"], timeout_s=10)
+        assert got["state"] == "failed" and "job time limit of 1 s" in got["message"], got
+        assert time.monotonic() - t0 < 4.0
+        assert s.wait(quick["id"], timeout_s=30)["state"] == "done"
+    finally:
+        s.stop()
+
+
+def test_a_bad_job_timeout_is_a_one_line_user_error(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "sea_tune.cli", "serve", "--db", str(tmp_path / "x.sqlite"), "--job-timeout", "0"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--job-timeout" in r.stderr

@@ -19,6 +19,8 @@ def add_arguments(a: argparse.ArgumentParser) -> None:
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the points of fronts and robustness studies on the Dask cluster at ADDRESS")
     a.add_argument("--token-file", metavar="FILE", help="every request must carry 'Authorization: Bearer' this file's token")
+    a.add_argument("--job-timeout", metavar="S", type=float, default=3600.0,
+                   help="a job still running after S seconds is stopped and fails (default 3600)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.port < 65536:
         raise SeaTuneError(f"--port must be a port number in 1-65535, got {args.port}")
     workers = count("--workers", args.workers if args.workers is not None else 2, "workers", high=max_workers())
+    if not (args.job_timeout > 0 and args.job_timeout < float("inf")):
+        raise SeaTuneError(f"--job-timeout must be a positive number of seconds, got {args.job_timeout:g}")
     token = _token(args.token_file) if args.token_file is not None else None
     missing = [m for m in ("fastapi", "uvicorn") if find_spec(m) is None]
     if missing:
@@ -41,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from ..service.server import serve
     from ._signals import exit_now
 
-    code = serve(args.host, args.port, args.db, workers, args.scheduler, token)
+    code = serve(args.host, args.port, args.db, workers, args.scheduler, token, args.job_timeout)
     exit_now(code)  # every job is back in the store, committed: the interpreter's slow teardown adds nothing
     return code
 

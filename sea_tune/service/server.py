@@ -18,7 +18,7 @@ GRACE_S = 0.5
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, db: str | Path = "sea_tune.sqlite", workers: int = 2,
-          scheduler: str | None = None, token: str | None = None) -> int:
+          scheduler: str | None = None, token: str | None = None, job_timeout_s: float | None = None) -> int:
     """Serve until SIGINT or SIGTERM; returns 0 after a clean stop.
 
     Parameters
@@ -33,16 +33,18 @@ def serve(host: str = "127.0.0.1", port: int = 8000, db: str | Path = "sea_tune.
         A Dask scheduler: fronts and robustness studies run their points there.
     token : str, optional
         The bearer token every request must carry.
+    job_timeout_s : float, optional
+        A job still running after this long fails, s (default :data:`.worker.JOB_TIMEOUT_S`).
     """
     import uvicorn
 
     from .app import create_app
     from .storage import Store
-    from .worker import Pool
+    from .worker import JOB_TIMEOUT_S, Pool
 
     store = Store(db)
     back = store.recover()
-    pool = Pool(store, workers, scheduler)
+    pool = Pool(store, workers, scheduler, JOB_TIMEOUT_S if job_timeout_s is None else job_timeout_s)
     app = create_app(store, pool, token)
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=GRACE_S,
                             lifespan="off", access_log=False)

@@ -80,11 +80,16 @@ def context() -> Any:
     return ctx
 
 
+#: a job still running after this long is stopped and fails, s (``sea-tune serve --job-timeout``)
+JOB_TIMEOUT_S = 3600.0
+
+
 @dataclass
 class _Running:
     proc: Any
     conn: Connection
     ended: bool = False
+    started: float = 0.0
 
 
 class Pool:
@@ -99,8 +104,8 @@ class Pool:
         A Dask scheduler's address, for the points of fronts and robustness studies.
     """
 
-    def __init__(self, store: Store, workers: int, scheduler: str | None = None) -> None:
-        self.store, self.workers, self.scheduler = store, workers, scheduler
+    def __init__(self, store: Store, workers: int, scheduler: str | None = None, job_timeout_s: float = JOB_TIMEOUT_S) -> None:
+        self.store, self.workers, self.scheduler, self.job_timeout_s = store, workers, scheduler, job_timeout_s
         self._ctx = self.context = context()
         self._running: dict[int, _Running] = {}
         self._cancel: set[int] = set()
@@ -150,6 +155,7 @@ class Pool:
         """Collect what ended, stop what was cancelled, start queued jobs into free slots, then wait a tick."""
         self._collect()
         self._kill_cancelled()
+        self._kill_overdue()
         while len(self._running) < self.workers and not self._stop.is_set():
             job = self.store.claim()
             if job is None:
@@ -170,7 +176,7 @@ class Pool:
                                                       self.scheduler), name=f"sea-tune-job-{job['id']}", daemon=True)
         proc.start()
         theirs.close()
-        self._running[job["id"]] = _Running(proc, mine)
+        self._running[job["id"]] = _Running(proc, mine, started=time.monotonic())
 
     def _drain(self, jid: int, r: _Running) -> None:
         """Store what job ``jid``'s process has sent: progress, and its result or failure."""
@@ -196,6 +202,17 @@ class Pool:
                     self.store.finish(jid, "failed", message=f"the job's process ended with exit code {r.proc.exitcode}")
                 r.conn.close()
                 del self._running[jid]
+
+    def _kill_overdue(self) -> None:
+        """A job past its time limit (a hung solver, an unreachable cluster) fails rather than hold its slot for ever."""
+        now = time.monotonic()
+        for jid, r in list(self._running.items()):
+            if now - r.started > self.job_timeout_s:
+                self._running.pop(jid)
+                _terminate(r.proc)
+                r.conn.close()
+                self.store.finish(jid, "failed", message=f"stopped after the job time limit of {self.job_timeout_s:g} s "
+                                                         "(sea-tune serve --job-timeout)")
 
     def _kill_cancelled(self) -> None:
         with self._lock:
