@@ -128,6 +128,18 @@ def linear_band_nodes(band_hz: tuple[float, float]) -> tuple[np.ndarray, np.ndar
 IMPEDANCE_NODES_PER_DECADE = 32
 
 
+#: points of the log grid the worst |Z| of ``tune.objective = "max_db"`` is taken on, beside the mean's nodes:
+#: those alone are sparse, and a minimax optimum pushes its peak between them
+MAX_GRID = 121
+
+
+def max_band_nodes(mean_nodes_hz: np.ndarray, band_hz: tuple[float, float]) -> np.ndarray:
+    """The nodes (Hz) of a worst value over ``band_hz``: the mean's nodes and :data:`MAX_GRID` log-spaced points
+    from end to end."""
+    lo, hi = band_hz
+    return np.unique(np.concatenate([mean_nodes_hz, np.logspace(math.log10(lo), math.log10(hi), MAX_GRID)]))
+
+
 def log_band_nodes(band_hz: tuple[float, float], per_decade: int = IMPEDANCE_NODES_PER_DECADE) -> tuple[np.ndarray, np.ndarray]:
     """Nodes (Hz) and weights (summing to 1) of the mean over log-frequency on ``band_hz``.
 

@@ -21,6 +21,7 @@ import numpy as np
 from ..analysis.metrics import (
     linear_band_nodes,
     log_band_nodes,
+    max_band_nodes,
     peak_from_damping,
     peak_gain,
     peak_numeric,
@@ -335,8 +336,7 @@ def resolve(problem: Problem, controller: Controller, spec: TuneSpec) -> Resolve
     lo_bw, hi_bw, bw_words, omega0 = _bandwidth_window(bw, spec.bandwidth_rtol)
     rob = robustness_of(problem, spec)
     floor = _passivity_floor(controller, scen, ref_gains) if rob > 0 and spec.passive else 0.0
-    missed = reference_misses(spec, ref_cl)
-    if missed:
+    if missed := reference_misses(spec, ref_cl):
         ref_src += (f"; it misses the step target ({'; '.join(missed)}), so its noise peaks and its |Z| set no "
                     "budget (bound them with tune.noise_asd_max and tune.impedance_excess_db)")
     ps = _Posing(problem, controller, spec, sampled, top, ref_cl, h_ref, ref_gains, bw, lo_bw, hi_bw, bw_words, scen, rob, floor,
@@ -470,8 +470,8 @@ def gains_at(r: Resolved, values: Mapping[str, float]) -> Gains:
 
 
 def max_nodes(r: Resolved) -> np.ndarray:
-    """The nodes (Hz) of ``tune.objective = "max_db"``: the mean's nodes and the impedance band's two ends."""
-    return np.unique(np.concatenate([r.objective_hz, r.spec.impedance_band_hz or r.problem.analysis.impedance_band_hz]))
+    """The nodes (Hz) of ``tune.objective = "max_db"`` (:func:`~sea_tune.analysis.metrics.max_band_nodes`)."""
+    return max_band_nodes(r.objective_hz, r.spec.impedance_band_hz or r.problem.analysis.impedance_band_hz)
 
 
 def objective_parts(r: Resolved, gains: Gains) -> dict[str, float]:
