@@ -128,9 +128,17 @@ LONG_FIRST = ("test_zoo.py", "test_implementation.py", "test_tuner.py", "test_fr
               "test_cli.py", "test_report_cli.py", "test_report.py")  # the fast tier's per-module sums, largest first
 
 
+#: timed acceptance runs that measure latency, so need the machine to themselves: the acceptance tier runs them by
+#: themselves after the rest (``-m "acceptance and not alone"``, then ``-m alone``). Beside a 20-point front on the
+#: other worker, the service's p95 poll was 60 ms in a fresh clone's CI; alone, 9-11 ms
+ALONE = ("tests/test_service_acceptance.py::test_load_200_jobs_50_pollers",)
+
+
 def pytest_collection_modifyitems(config, items):
     rank = {name: i for i, name in enumerate(LONG_FIRST)}
     items.sort(key=lambda it: rank.get(it.nodeid.split("::")[0].rsplit("/", 1)[-1], len(rank)))  # stable: order kept
     for item in items:
         if item.nodeid.startswith(ACCEPTANCE):
             item.add_marker(pytest.mark.acceptance)
+        if item.nodeid.startswith(ALONE):
+            item.add_marker(pytest.mark.alone)
