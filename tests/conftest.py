@@ -118,6 +118,12 @@ ACCEPTANCE = (
     "tests/test_notebooks.py::test_notebook_executes_with_its_figures_in_under_a_minute[05-bench]",
     "tests/test_fronts.py::test_unreachable_scheduler_is_a_user_error_within_10_s",
     "tests/test_trust_numbers.py::test_an_infeasibility_quotes_the_scenario_that_fails",
+    # and, a fresh clone's fast tier having taken 164-238 s of pytest (198-291 s with the install) on the same
+    # machine: the default solve's table (fast: the golden solve_cpid, the same command with --json), robustness 0
+    # bit for bit (fast: the golden solve_cpid_nominal), and max_db on the implementation model (fast: on the ideal one)
+    "tests/test_cli.py::test_solve_default_summary_and_exit_0",
+    "tests/test_robust_default.py::test_robustness_zero_reproduces_the_nominal_optimum",
+    "tests/test_objective.py::test_max_db_on_the_implementation_model_nominal",
 )
 
 
