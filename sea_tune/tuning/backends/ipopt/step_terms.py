@@ -137,14 +137,9 @@ def _augmented(num: list[Any], den: list[Any], w0: float) -> Any:
 
     ac, bc, cc, dc = canonical_form(num, den, w0, 0.0)
     n = len(den) - 1
-    aug = ca.SX(n + 1, n + 1)
-    for (i, j), x in np.ndenumerate(ac):
-        if not (isinstance(x, (int, float)) and x == 0):
-            aug[i, j] = x
-    for i, x in enumerate(bc):
-        if not (isinstance(x, (int, float)) and x == 0):
-            aug[i, n] = x
-    return aug, ca.vertcat(*[ca.SX(x) for x in cc]) if n else ca.SX(0, 1), dc
+    aug = np.zeros((n + 1, n + 1), dtype=object)
+    aug[:n, :n], aug[:n, n] = ac, bc
+    return _to_sx(aug), _to_sx(np.asarray(cc, dtype=object).reshape(-1, 1)) if n else ca.SX(0, 1), dc
 
 
 def ideal_step_response(terms: Any, times: np.ndarray, knot_s: float) -> tuple[Any, Any]:
