@@ -29,6 +29,24 @@ def solved_cpid_default():
 
 
 @pytest.fixture
+def forking(monkeypatch):
+    """Fork whatever the machine's load (the choice is about speed only), and under pytest-xdist beside its
+    execnet thread (idle in a read; a child runs only the task and the pipe, then ``os._exit``): else the
+    README's test command would skip the tests that use it."""
+    import os
+    import threading
+
+    from sea_tune import _fork
+
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.delenv("SEA_TUNE_FORK", raising=False)
+    me = threading.get_ident()
+    monkeypatch.setattr(_fork, "_WAITING", {t.ident for t in threading.enumerate() if t.ident != me})
+    if not _fork.can_fork():
+        pytest.skip("fork not possible here (one core)")
+
+
+@pytest.fixture
 def umask():
     """Set the process umask for one test (call it with the mask), and restore it afterwards."""
     old = os.umask(0o022)

@@ -19,7 +19,7 @@ PKG = Path(__file__).resolve().parents[1] / "sea_tune"
 
 #: layer of each top-level part of the package (see ../shared/DESIGN.md and sea_tune/__init__.py)
 LAYERS = {
-    "errors": 0, "status": 0, "units": 0, "_validate": 0, "_io": 0,
+    "errors": 0, "status": 0, "units": 0, "_validate": 0, "_io": 0, "_fork": 0,
     "exact": 1,
     "model": 2, "problems": 2,
     "analysis": 3,

@@ -17,18 +17,6 @@ pytest.importorskip("matplotlib")
 posix = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
 
 
-@pytest.fixture
-def forking(monkeypatch):
-    """Fork whatever the machine's load (the choice is about speed only), and under pytest-xdist beside its
-    execnet thread (idle in a read; the child runs only the renderer and the pipe, then ``os._exit``): else the
-    README's test command would skip these."""
-    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        monkeypatch.setattr(parallel.threading, "active_count", lambda: 1)
-    if not parallel.can_fork():
-        pytest.skip("fork not possible here (one core, or threads running)")
-
-
 def _gone(pid: int) -> bool:
     try:
         os.waitpid(pid, os.WNOHANG)

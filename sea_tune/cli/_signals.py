@@ -129,6 +129,8 @@ def run_interruptibly(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> T:
     """
     import threading
 
+    from .._fork import waiting
+
     box: dict[str, Any] = {}
     done = threading.Event()
 
@@ -141,16 +143,17 @@ def run_interruptibly(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> T:
             done.set()
 
     t = threading.Thread(target=work, name="sea-tune-worker", daemon=True)
-    t.start()
-    try:
-        # not Thread.join: on Python 3.11 a join interrupted by a handler's exception marks the
-        # thread stopped while it runs on (bpo-45274's fix), and the interpreter's exit then kills
-        # it inside IPOPT ("FATAL: exception not rethrown", SIGABRT)
-        while not done.wait(POLL_S):
-            pass
-    except Interrupted as exc:
-        exc.abandoned = t
-        raise
+    with waiting():  # this thread only waits, holding no lock the worker's forked child could need (sea_tune._fork)
+        t.start()
+        try:
+            # not Thread.join: on Python 3.11 a join interrupted by a handler's exception marks the
+            # thread stopped while it runs on (bpo-45274's fix), and the interpreter's exit then kills
+            # it inside IPOPT ("FATAL: exception not rethrown", SIGABRT)
+            while not done.wait(POLL_S):
+                pass
+        except Interrupted as exc:
+            exc.abandoned = t
+            raise
     if "error" in box:
         raise box["error"]
     return box["value"]

@@ -40,8 +40,12 @@ class SerialExecutor(cf.Executor):
 
 
 def _warm_worker() -> None:
-    """Process-pool initialiser: load the tuner once per worker, not inside the first task."""
+    """Process-pool initialiser: load the tuner once per worker, not inside the first task; no forked starts
+    (the pool's other workers take the other cores)."""
     import sea_tune.tuning.solve  # noqa: F401
+    from sea_tune._fork import disable
+
+    disable()
 
 
 def _ready() -> None:

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ...._fork import fork_map
 from ....status import Status
 from ...check import Check
 from ...formulation import RUN_DEFAULTS, Resolved, RunOptions, initial_grids
@@ -30,6 +31,15 @@ PHASE1_FEASIBLE = 1e-7  # total slack of the elastic problem below which its poi
 
 #: two local optima closer than this in every log-gain are one (IPOPT's tolerance is far below it)
 SAME_OPTIMUM = 1e-5
+
+
+@dataclass(frozen=True)
+class _Started:
+    """One start's outcome on the first grid: its solution, and the phase-1 solve before it if one ran."""
+
+    sol: NLPSolution
+    phase1: NLPSolution | None = None
+    restored: bool = False
 
 
 @dataclass
@@ -85,9 +95,15 @@ class _IpoptSession(Session):
             for n, e in extra.items():
                 if e.size:
                     nlp.add_points(base, n, e)
-        sols = [nlp.solve(x0, None, base) for x0 in self.starts]
-        sols = self._restore(grids, nlp, base, sols)
-        self.info["iterations"] += sum(s.iterations for s in sols)
+        # each start on its own (phase 1 first where IPOPT declares it infeasible), shared with a forked
+        # child on a second core where that is safe (sea_tune._fork): the same result wherever it runs
+        done = fork_map(lambda i: self._one_start(grids, nlp, base, i), len(self.starts))
+        sols = [d.sol for d in done]
+        ph1 = [d.phase1 for d in done if d.phase1 is not None]
+        if ph1:
+            self.phase1 += ph1  # the diagnosis reuses them if every start fails
+            self.info["restored"] = self.info.get("restored", 0) + sum(d.restored for d in done)
+        self.info["iterations"] += sum(s.iterations for s in sols) + sum(s.iterations for s in ph1)
         self.info["constant"] = nlp.constant
         self.info["converged"] = sum(s.status == Status.OPTIMAL for s in sols)
         raw = tuple(s.return_status for s in sols)
@@ -106,34 +122,25 @@ class _IpoptSession(Session):
         cands = tuple(values_from_log(self.r, t.x) for t in self.trajs)
         return BackendResult(Status.OPTIMAL, cands, raw, tuple(nlp.constant), "", rinfo)
 
-    def _restore(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState,
-                 sols: list[NLPSolution]) -> list[NLPSolution]:
-        """Starts where IPOPT declared local infeasibility: find a feasible point first (phase 1), then re-solve.
+    def _one_start(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int) -> _Started:
+        """Start ``i`` solved on ``base``; where IPOPT declares it infeasible, a feasible point first (phase 1).
 
         IPOPT's own restoration stalls from a start that violates passivity
         (the ideal cascaded PID's Table 2 gains, most random starts): it
         declared 19 of 20 single-start runs infeasible. The elastic problem
         (minimum total violation) from the same start finds a feasible point;
         the real problem from there converges. Built once, only when needed.
+        No side effects: the caller records the result.
         """
-        bad = [i for i, sl in enumerate(sols) if sl.status == Status.INFEASIBLE]
-        if not bad:
-            return sols
+        sol = nlp.solve(self.starts[i], None, base)
+        if sol.status != Status.INFEASIBLE:
+            return _Started(sol)
         el = self._nlp(grids, elastic=True)
-        n = len(self.r.free)
-        restored = 0
-        for i in bad:
-            ph1 = el.solve(np.concatenate([self.starts[i], np.ones(len(self.r.constraints))]))
-            self.info["iterations"] += ph1.iterations
-            self.phase1.append(ph1)  # the diagnosis reuses them if every start fails
-            if ph1.status != Status.OPTIMAL or ph1.f > PHASE1_FEASIBLE:
-                continue
-            again = nlp.solve(ph1.x[:n], None, base)
-            if again.status == Status.OPTIMAL:
-                sols[i] = again
-                restored += 1
-        self.info["restored"] = self.info.get("restored", 0) + restored
-        return sols
+        ph1 = el.solve(np.concatenate([self.starts[i], np.ones(len(self.r.constraints))]))
+        if ph1.status != Status.OPTIMAL or ph1.f > PHASE1_FEASIBLE:
+            return _Started(sol, ph1)
+        again = nlp.solve(ph1.x[:len(self.r.free)], None, base)
+        return _Started(again, ph1, True) if again.status == Status.OPTIMAL else _Started(sol, ph1)
 
     def diagnose(self) -> Infeasibility:
         """Explain infeasibility: minimise the total violation with one slack per constraint (the session's

@@ -1,0 +1,152 @@
+"""Work shared with a forked child (``sea_tune._fork``): the tuner's starts on two cores, the same answer as serially."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import pytest
+
+import sea_tune as st
+from sea_tune import _fork
+from sea_tune.cli._signals import run_interruptibly
+
+posix = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.waitpid(pid, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+@posix
+def test_both_processes_take_tasks_and_the_list_is_whole_and_in_order(forking):
+    parent = os.getpid()
+
+    def task(i: int) -> tuple[int, int]:
+        time.sleep(0.05)
+        return i * i, os.getpid()
+
+    out = _fork.fork_map(task, 8)
+    assert [v for v, _ in out] == [i * i for i in range(8)]
+    pids = {p for _, p in out}
+    assert parent in pids and len(pids) == 2  # the child did some of them
+    assert _gone(next(p for p in pids if p != parent))
+
+
+@posix
+def test_what_a_dead_child_did_not_deliver_is_done_here(forking):
+    parent = os.getpid()
+
+    def task(i: int) -> int:
+        if os.getpid() != parent:
+            os._exit(3)  # the child dies at its first task
+        time.sleep(0.02)
+        return -i
+
+    assert _fork.fork_map(task, 6) == [0, -1, -2, -3, -4, -5]
+
+
+@posix
+def test_a_stuck_child_is_killed_at_the_deadline(forking, monkeypatch):
+    parent = os.getpid()
+    monkeypatch.setattr(_fork, "CHILD_GRACE_S", 0.3)
+
+    def task(i: int) -> int:
+        if os.getpid() != parent:
+            threading.Event().wait(60)
+        time.sleep(0.02)
+        return i
+
+    t0 = time.monotonic()
+    assert _fork.fork_map(task, 4) == [0, 1, 2, 3]
+    assert time.monotonic() - t0 < 5.0
+
+
+@posix
+def test_an_error_here_propagates_and_the_child_is_reaped(forking):
+    parent = os.getpid()
+    seen: list[int] = []
+
+    def task(i: int) -> int:
+        if os.getpid() == parent:
+            seen.append(i)
+            raise ValueError("boom")
+        threading.Event().wait(60)
+        return i
+
+    children_before = set(_children())
+    with pytest.raises(ValueError, match="boom"):
+        _fork.fork_map(task, 4)
+    assert seen and set(_children()) <= children_before
+
+
+def _children() -> list[int]:
+    """This process's child processes (Linux), so that a test can see none is left behind."""
+    me = str(os.getpid())
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    if fh.read().rsplit(")", 1)[1].split()[1] == me:
+                        out.append(int(d))
+            except OSError:
+                pass
+    return out
+
+
+def test_no_fork_beside_an_undeclared_thread_when_disabled_or_on_a_busy_machine(forking, monkeypatch):
+    assert _fork.can_fork()
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not _fork.can_fork()
+        assert _fork.fork_map(lambda i: os.getpid(), 3) == [os.getpid()] * 3  # serially, here
+    finally:
+        stop.set()
+        t.join()
+    monkeypatch.setenv("SEA_TUNE_FORK", "0")
+    assert not _fork.can_fork()
+    monkeypatch.delenv("SEA_TUNE_FORK")
+    monkeypatch.setattr(_fork, "_DISABLED", True)
+    assert not _fork.can_fork()
+    monkeypatch.setattr(_fork, "_DISABLED", False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (64.0, 64.0, 64.0))
+    assert not _fork.can_fork()
+
+
+def test_the_cli_worker_may_fork_because_the_main_thread_only_waits(forking):
+    # run_interruptibly declares the calling thread as waiting while its worker runs
+    assert run_interruptibly(_fork.can_fork)
+    assert _fork.can_fork()  # and takes the declaration back
+
+
+@posix
+def test_a_solve_on_two_cores_is_the_serial_solve(forking, monkeypatch):
+    prob = st.default_problem().ideal()
+    forks: list[int] = []
+    real_fork = os.fork
+
+    def counted() -> int:
+        pid = real_fork()
+        if pid:
+            forks.append(pid)
+        return pid
+
+    monkeypatch.setattr(os, "fork", counted)
+    two = st.solve(prob, "cpid")
+    monkeypatch.setenv("SEA_TUNE_FORK", "0")
+    n = len(forks)
+    one = st.solve(prob, "cpid")
+    assert len(forks) == n  # the second ran here only
+    assert two.status == one.status == "optimal"
+    assert two.gains == one.gains and two.objective == one.objective and two.checks == one.checks  # to the bit
+    keys = ("iterations", "restored", "converged", "distinct_optima", "trajectories", "certified")
+    assert {k: two.solver.get(k) for k in keys} == {k: one.solver.get(k) for k in keys}
+    assert forks  # the first solve's starts were shared with a child
