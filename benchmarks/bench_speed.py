@@ -5,15 +5,16 @@ installed like the working tree (``pip install --no-deps --target``, bytecode co
 first on ``PYTHONPATH`` of a fresh process. The runs of the two alternate (before, after, before,
 ...), so that a drift of the machine's load falls on both. Each figure is the median of ``--runs``.
 
-=================================================  ======================
-what                                               target (after / before)
-=================================================  ======================
-``sea-tune solve --controller cpid``               <= 1/3
-``sea-tune solve --controller cpid --ideal``       <= 1/3
-20-point ideal cpid front (``noise_rms``), serial  <= 1/2
-``sea-tune analyze``                               <= 1/2
-``sea-tune analyze --ideal``                       <= 1.5x ``import numpy, scipy.optimize``
-=================================================  ======================
+Cases and targets (after / before):
+
+- ``sea-tune solve --controller cpid``: <= 1/3. The working tree runs it with ``--robustness 0``, the
+  nominal spec that was df10cc1's default;
+- ``sea-tune solve --controller cpid --ideal``: <= 1/3;
+- the 20-point ideal cpid front (``noise_rms``), serial: <= 1/2; and the same with the forked starts
+  off (``SEA_TUNE_FORK=0``: one core);
+- ``sea-tune analyze``: <= 1/2;
+- ``sea-tune analyze --ideal``: <= 1.5x ``import numpy, scipy.optimize``;
+- the robust default solve (issue 16's robustness 0.1): <= 2x df10cc1's nominal solve.
 
 Every figure is a whole process's wall time (the targets' measure), with its CPU time (user + system)
 beside it, steadier on a shared machine; the solves' ``solve_time_s`` (the core ``solve()`` call) too.
@@ -53,15 +54,26 @@ CASES: dict[str, list[str]] = {
     "analyze_ideal": ["-m", "sea_tune.cli", "analyze", "--ideal"],
     "front_cpid_ideal_20": ["-c", FRONT],
 }
-TARGETS = {"solve_cpid": 1 / 3, "solve_cpid_ideal": 1 / 3, "front_cpid_ideal_20": 1 / 2, "analyze": 1 / 2}
+#: the working tree's own command where it differs: issue 15's solve target is the nominal spec (df10cc1's
+#: default); the robust default (robustness 0.1 since issue 16) has its own budget, 2x that nominal solve
+AFTER: dict[str, list[str]] = {
+    "solve_cpid": [*CASES["solve_cpid"], "--robustness", "0"],
+    "solve_cpid_robust": CASES["solve_cpid"],
+}
+CASES["solve_cpid_robust"] = CASES["solve_cpid"]
+#: the working tree on one core: its forked starts off (``SEA_TUNE_FORK=0``), the "serial" of the front's target
+CASES["front_cpid_ideal_20_one_core"] = CASES["front_cpid_ideal_20"]
+ENV_AFTER: dict[str, dict[str, str]] = {"front_cpid_ideal_20_one_core": {"SEA_TUNE_FORK": "0"}}
+TARGETS = {"solve_cpid": 1 / 3, "solve_cpid_ideal": 1 / 3, "front_cpid_ideal_20": 1 / 2, "front_cpid_ideal_20_one_core": 1 / 2,
+           "analyze": 1 / 2, "solve_cpid_robust": 2.0}
 
 
-def timed(args: list[str], src: Path, cwd: str) -> tuple[float, float, str]:
+def timed(args: list[str], src: Path, cwd: str, env_extra: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Wall time and CPU time (user + system, s) of one process, and its stdout.
 
     The CPU time is the steadier figure on a shared machine: other jobs lengthen the wall time of both trees.
     """
-    env = dict(os.environ, PYTHONPATH=str(src))
+    env = dict(os.environ, PYTHONPATH=str(src), **(env_extra or {}))
     c0, t0 = os.times(), time.perf_counter()
     out = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, check=False)
     wall, c1 = time.perf_counter() - t0, os.times()
@@ -106,7 +118,8 @@ def main() -> int:
                 for _ in range(args.runs):
                     for n in names:
                         for k in ("before", "after"):
-                            w, cpu, out = timed(CASES[n], where[k], cwd)
+                            argv = AFTER.get(n, CASES[n]) if k == "after" else CASES[n]
+                            w, cpu, out = timed(argv, where[k], cwd, ENV_AFTER.get(n) if k == "after" else None)
                             walls[k][n].append(w)
                             cpus[k][n].append(cpu)
                             a = answer(n, out)
@@ -129,7 +142,7 @@ def main() -> int:
             row["over_baseline_before"] = b / med["before"]["baseline_import"]
             row["target"] = 1.5
             row["met"] = row["over_baseline_after"] <= 1.5
-        if n in answers["after"]:
+        if n in answers["after"] and n != "solve_cpid_robust":  # that one is another problem: the robust design
             ab, aa = answers["before"][n][0], answers["after"][n][0]
             if n.startswith("solve"):
                 row["core_before_s"] = statistics.median(x["core_s"] for x in answers["before"][n])
