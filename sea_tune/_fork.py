@@ -25,6 +25,7 @@ import select
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -66,15 +67,18 @@ def can_fork() -> bool:
     every other thread declared :func:`waiting` (a fork copies one thread,
     and a lock another thread holds would stay held in the child); and two
     cores, with the last minute's load average leaving one beside this
-    process (on a busy machine a second process only competes with the first).
+    process (on a busy machine a second process only competes with the first;
+    ``SEA_TUNE_FORK=force`` skips this last test).
     """
-    if _DISABLED or not hasattr(os, "fork") or os.environ.get("SEA_TUNE_FORK", "1").strip() == "0":
+    mode = os.environ.get("SEA_TUNE_FORK", "1").strip()
+    if _DISABLED or not hasattr(os, "fork") or mode == "0":
         return False
     me = threading.get_ident()
     if any(t.ident != me and t.ident not in _WAITING for t in threading.enumerate()):
         return False
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2 and os.getloadavg()[0] <= cores - 0.5  # the load counts this process too
+    # "force": whatever the load (the tests of a forked solve's interruption)
+    return cores >= 2 and (mode == "force" or os.getloadavg()[0] <= cores - 0.5)  # the load counts this process too
 
 
 def child_setup() -> None:
@@ -137,8 +141,11 @@ def fork_child(produce: Callable[[], dict[Any, Any]]) -> Child | None:
     ``os._exit``: no exit handlers, no flushing of the parent's buffers.
     """
     read, write = os.pipe()
+    parent = os.getpid()
     try:
-        pid = os.fork()
+        with warnings.catch_warnings():  # Python 3.12+ warns of any other thread; can_fork has judged the ones here
+            warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
+            pid = os.fork()
     except OSError:
         os.close(read)
         os.close(write)
@@ -147,6 +154,8 @@ def fork_child(produce: Callable[[], dict[Any, Any]]) -> Child | None:
         code = 1
         try:
             child_setup()
+            if os.getppid() != parent:  # the parent died before the death signal was armed
+                return
             os.close(read)
             data = pickle.dumps(produce(), protocol=pickle.HIGHEST_PROTOCOL)
             with os.fdopen(write, "wb") as fh:

@@ -11,6 +11,7 @@ signal and asserts: the process ends within 1 s of it with 130 (SIGINT) or
 from __future__ import annotations
 
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -38,16 +39,17 @@ def slow_problem(folder: Path) -> Path:
     return p
 
 
-def interrupt(cmd: list[str], cwd: Path, sig: int, *, after_s: float = 0.3, when=None) -> tuple[subprocess.CompletedProcess, float]:
-    """Start ``cmd``, send ``sig`` ``after_s`` after the start (or after ``when()`` turns true), wait.
+def interrupt(cmd: list[str], cwd: Path, sig: int, *, after_s: float = 0.3, when=None,
+              env: dict[str, str] | None = None) -> tuple[subprocess.CompletedProcess, float]:
+    """Start ``cmd``, send ``sig`` ``after_s`` after the start (or after ``when(pid)`` turns true), wait.
 
     Returns the finished process and the seconds from the signal to its end.
     """
     p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=default_signals)
+                         preexec_fn=default_signals, env=env)
     try:
         t0 = time.monotonic()
-        while when is not None and not when():
+        while when is not None and not when(p.pid):
             assert p.poll() is None, f"ended before the signal: {p.communicate()}"
             assert time.monotonic() - t0 < 60, "the awaited phase never came"
             time.sleep(0.01)
@@ -87,12 +89,53 @@ def test_signal_0_3_s_into_solve(tmp_path, sig, existing):
     assert listing(tmp_path) == sorted(["slow.toml"] + (["r.json"] if existing else []))
 
 
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+@pytest.mark.parametrize("sig", list(CODES), ids=lambda s: signal.Signals(s).name)
+def test_a_signal_to_a_solve_with_a_forked_child_ends_both(tmp_path, sig):
+    """The starts shared with a forked child (sea_tune._fork): the signal goes to the command only, as a
+    supervisor's would; the command stops as always, and its child dies with it (none is left solving)."""
+    prob = slow_problem(tmp_path)
+    cmd = [sys.executable, "-m", "sea_tune.cli", "solve", "--problem", str(prob)]
+    kids: list[int] = []
+
+    def forked(pid: int) -> bool:
+        kids[:] = _children_of(pid)
+        return bool(kids)
+
+    r, took = interrupt(cmd, tmp_path, sig, after_s=0.0, when=forked, env=dict(os.environ, SEA_TUNE_FORK="force"))
+    check_stopped(r, took, sig)
+    deadline = time.monotonic() + 5
+    while any(_running(k) for k in kids):
+        assert time.monotonic() < deadline, f"the forked child {kids} outlived the command"
+        time.sleep(0.02)
+
+
+def _running(pid: int) -> bool:
+    """The process exists and is not a zombie (a dead child not yet reaped by its new parent)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
 def test_sigint_inside_ipopt(tmp_path):
     """CasADi's IPOPT swallows a KeyboardInterrupt raised inside it; ours is raised elsewhere."""
     marker, out = tmp_path / "marker", tmp_path / "r.json"
     out.write_bytes(EARLIER)
     cmd = [sys.executable, str(SLOW), "ipopt", str(marker), "solve", "--controller", "cpid", "--out", str(out), "--json"]
-    r, took = interrupt(cmd, tmp_path, signal.SIGINT, after_s=0.2, when=marker.exists)
+    r, took = interrupt(cmd, tmp_path, signal.SIGINT, after_s=0.2, when=lambda _: marker.exists())
     check_stopped(r, took, signal.SIGINT)
     assert marker.read_text().splitlines()[-1] == "iteration"  # ended inside an IPOPT call
     assert r.stdout.strip() == ('{"status": "interrupted", "message": "interrupted by SIGINT; stopped without '
@@ -106,7 +149,7 @@ def test_sigterm_inside_clarabel(tmp_path):
     out.write_bytes(EARLIER)
     cmd = [sys.executable, str(SLOW), "clarabel", str(marker),
            "solve", "--controller", "pd-dob", "--method", "convex", "--ideal", "--out", str(out)]
-    r, took = interrupt(cmd, tmp_path, signal.SIGTERM, after_s=0.4, when=marker.exists)
+    r, took = interrupt(cmd, tmp_path, signal.SIGTERM, after_s=0.4, when=lambda _: marker.exists())
     check_stopped(r, took, signal.SIGTERM)
     assert marker.read_text().splitlines() == ["enter"]  # ended inside the Clarabel call
     assert out.read_bytes() == EARLIER
