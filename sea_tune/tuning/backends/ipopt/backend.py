@@ -95,9 +95,9 @@ class _IpoptSession(Session):
             for n, e in extra.items():
                 if e.size:
                     nlp.add_points(base, n, e)
-        # each start on its own (phase 1 first where IPOPT declares it infeasible), shared with a forked
-        # child on a second core where that is safe (sea_tune._fork): the same result wherever it runs
-        done = fork_map(lambda i: self._one_start(grids, nlp, base, i), len(self.starts))
+        # the starts shared with a forked child on a second core where that is safe (sea_tune._fork): each
+        # start's result is the same wherever it runs
+        done = self._restore(grids, nlp, base, fork_map(lambda i: nlp.solve(self.starts[i], None, base), len(self.starts)))
         sols = [d.sol for d in done]
         ph1 = [d.phase1 for d in done if d.phase1 is not None]
         if ph1:
@@ -122,20 +122,31 @@ class _IpoptSession(Session):
         cands = tuple(values_from_log(self.r, t.x) for t in self.trajs)
         return BackendResult(Status.OPTIMAL, cands, raw, tuple(nlp.constant), "", rinfo)
 
-    def _one_start(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int) -> _Started:
-        """Start ``i`` solved on ``base``; where IPOPT declares it infeasible, a feasible point first (phase 1).
+    def _restore(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState,
+                 sols: list[NLPSolution]) -> list[_Started]:
+        """Starts where IPOPT declared local infeasibility: find a feasible point first (phase 1), then re-solve.
 
         IPOPT's own restoration stalls from a start that violates passivity
         (the ideal cascaded PID's Table 2 gains, most random starts): it
         declared 19 of 20 single-start runs infeasible. The elastic problem
         (minimum total violation) from the same start finds a feasible point;
-        the real problem from there converges. Built once, only when needed.
-        No side effects: the caller records the result.
+        the real problem from there converges. Built here, once and only
+        when needed, before the phase-1 solves are shared with a child: a
+        child's own build would be lost to this process's cache (a robust
+        problem's elastic NLP takes seconds to build, and a sweep needs it
+        at every point).
         """
-        sol = nlp.solve(self.starts[i], None, base)
-        if sol.status != Status.INFEASIBLE:
-            return _Started(sol)
+        bad = [i for i, sl in enumerate(sols) if sl.status == Status.INFEASIBLE]
+        done = [_Started(sl) for sl in sols]
+        if not bad:
+            return done
         el = self._nlp(grids, elastic=True)
+        for i, d in zip(bad, fork_map(lambda j: self._phase1(nlp, el, base, bad[j], sols[bad[j]]), len(bad))):
+            done[i] = d
+        return done
+
+    def _phase1(self, nlp: TunerNLP, el: TunerNLP, base: GridState, i: int, sol: NLPSolution) -> _Started:
+        """Start ``i``, declared infeasible (``sol``): the elastic problem from it, then the real one from there."""
         ph1 = el.solve(np.concatenate([self.starts[i], np.ones(len(self.r.constraints))]))
         if ph1.status != Status.OPTIMAL or ph1.f > PHASE1_FEASIBLE:
             return _Started(sol, ph1)
