@@ -82,9 +82,14 @@ def can_fork() -> bool:
 
 
 def child_setup() -> None:
-    """In a forked child: Ctrl-C to the process group ends it too, and so does its parent's death (Linux)."""
+    """In a forked child: Ctrl-C to the process group ends it too, and so does its parent's death (Linux).
+
+    A signal the parent ignores (a service's job process ignores SIGINT,
+    which is its server's to handle) stays ignored.
+    """
     for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, signal.SIG_DFL)
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, signal.SIG_DFL)
     try:
         import ctypes
 

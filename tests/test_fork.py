@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 
@@ -150,3 +151,25 @@ def test_a_solve_on_two_cores_is_the_serial_solve(forking, monkeypatch):
     keys = ("iterations", "restored", "converged", "distinct_optima", "trajectories", "certified")
     assert {k: two.solver.get(k) for k in keys} == {k: one.solver.get(k) for k in keys}
     assert forks  # the first solve's starts were shared with a child
+
+
+@posix
+def test_the_child_ends_on_a_signal_unless_the_parent_ignores_it(forking):
+    parent = os.getpid()
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers are set in the main thread only")
+
+    def disposition(i: int) -> tuple[bool, object]:
+        time.sleep(0.05)
+        return os.getpid() != parent, signal.getsignal(signal.SIGINT)
+
+    old = signal.getsignal(signal.SIGINT)
+    try:
+        signal.signal(signal.SIGINT, lambda *a: None)  # the CLI's handler: the child ends on Ctrl-C instead
+        got = _fork.fork_map(disposition, 4)
+        assert {d for child, d in got if child} == {signal.SIG_DFL}
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a service's job process: SIGINT is its server's
+        got = _fork.fork_map(disposition, 4)
+        assert {d for child, d in got if child} == {signal.SIG_IGN}
+    finally:
+        signal.signal(signal.SIGINT, old)
