@@ -9,6 +9,7 @@ slacks, which :mod:`sea_tune.tuning.solve` words.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -97,7 +98,8 @@ class _IpoptSession(Session):
                     nlp.add_points(base, n, e)
         # the starts shared with a forked child on a second core where that is safe (sea_tune._fork): each
         # start's result is the same wherever it runs
-        done = self._restore(grids, nlp, base, fork_map(lambda i: nlp.solve(self.starts[i], None, base), len(self.starts)))
+        here = os.getpid()
+        done = self._restore(grids, nlp, base, fork_map(lambda i: self._first(grids, nlp, base, i, os.getpid() == here), len(self.starts)))
         sols = [d.sol for d in done]
         ph1 = [d.phase1 for d in done if d.phase1 is not None]
         if ph1:
@@ -122,28 +124,38 @@ class _IpoptSession(Session):
         cands = tuple(values_from_log(self.r, t.x) for t in self.trajs)
         return BackendResult(Status.OPTIMAL, cands, raw, tuple(nlp.constant), "", rinfo)
 
+    def _first(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int, here: bool) -> _Started:
+        """Start ``i`` on the first grid; where IPOPT declares it infeasible, its phase 1 too (:meth:`_restore`), but
+        only in this process (``here``): a forked child leaves it to the parent, whose cache keeps the elastic NLP."""
+        sol = nlp.solve(self.starts[i], None, base)
+        if sol.status != Status.INFEASIBLE or not here:
+            return _Started(sol)
+        return self._phase1(nlp, self._nlp(grids, elastic=True), base, i, sol)
+
     def _restore(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState,
-                 sols: list[NLPSolution]) -> list[_Started]:
-        """Starts where IPOPT declared local infeasibility: find a feasible point first (phase 1), then re-solve.
+                 done: list[_Started]) -> list[_Started]:
+        """Starts where IPOPT declared local infeasibility and no phase 1 ran yet: find a feasible point first
+        (phase 1), then re-solve.
 
         IPOPT's own restoration stalls from a start that violates passivity
         (the ideal cascaded PID's Table 2 gains, most random starts): it
         declared 19 of 20 single-start runs infeasible. The elastic problem
         (minimum total violation) from the same start finds a feasible point;
-        the real problem from there converges. Built here, once and only
-        when needed, before the phase-1 solves are shared with a child: a
-        child's own build would be lost to this process's cache (a robust
-        problem's elastic NLP takes seconds to build, and a sweep needs it
-        at every point).
+        the real problem from there converges. It is built in this process,
+        once and only when needed (during the first round if this process
+        met such a start, else here), before its solves are shared with a
+        child: a child's own build would be lost to this process's cache (a
+        robust problem's elastic NLP takes seconds, and a sweep needs it at
+        every point).
         """
-        bad = [i for i, sl in enumerate(sols) if sl.status == Status.INFEASIBLE]
-        done = [_Started(sl) for sl in sols]
+        bad = [i for i, d in enumerate(done) if d.sol.status == Status.INFEASIBLE and d.phase1 is None]
         if not bad:
             return done
         el = self._nlp(grids, elastic=True)
-        for i, d in zip(bad, fork_map(lambda j: self._phase1(nlp, el, base, bad[j], sols[bad[j]]), len(bad))):
-            done[i] = d
-        return done
+        out = list(done)
+        for i, d in zip(bad, fork_map(lambda j: self._phase1(nlp, el, base, bad[j], done[bad[j]].sol), len(bad))):
+            out[i] = d
+        return out
 
     def _phase1(self, nlp: TunerNLP, el: TunerNLP, base: GridState, i: int, sol: NLPSolution) -> _Started:
         """Start ``i``, declared infeasible (``sol``): the elastic problem from it, then the real one from there."""
