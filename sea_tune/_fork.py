@@ -23,6 +23,7 @@ import os
 import pickle
 import select
 import signal
+import sys
 import threading
 import time
 import warnings
@@ -34,11 +35,16 @@ T = TypeVar("T")
 
 __all__ = ["Child", "can_fork", "child_setup", "disable", "fork_child", "fork_map", "waiting"]
 
+if sys.version_info >= (3, 12):  # it warns of any other thread at every fork; can_fork has judged the ones here
+    warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning,
+                            module=r"sea_tune\._fork")
+
 #: threads that only wait (on an event, with no lock of the library held) while others work
 _WAITING: set[int] = set()
 _DISABLED = False
-#: at most this many tasks (two bytes each must fit the pipe's 64 KiB before the child reads)
-MAX_TASKS = 16384
+#: at most this many tasks (two bytes each must fit the pipe before the child reads: one 4 KiB page, the
+#: smallest pipe Linux gives a user over its pipe quota)
+MAX_TASKS = 2048
 #: once this process has done its share, the child gets this long, or 4x the time this share took, s
 CHILD_GRACE_S = 60.0
 
@@ -63,7 +69,9 @@ def waiting() -> Iterator[None]:
 def can_fork() -> bool:
     """Whether work may be shared with a forked child here.
 
-    POSIX ``fork``; not disabled (:func:`disable`, ``SEA_TUNE_FORK=0``);
+    Linux (its parent-death signal ends a child with its parent; elsewhere
+    a supervisor's SIGKILL would leave the child solving, and macOS forks
+    unsafely after threads); not disabled (:func:`disable`, ``SEA_TUNE_FORK=0``);
     every other thread declared :func:`waiting` (a fork copies one thread,
     and a lock another thread holds would stay held in the child); and two
     cores, with the last minute's load average leaving one beside this
@@ -71,14 +79,22 @@ def can_fork() -> bool:
     ``SEA_TUNE_FORK=force`` skips this last test).
     """
     mode = os.environ.get("SEA_TUNE_FORK", "1").strip()
-    if _DISABLED or not hasattr(os, "fork") or mode == "0":
+    if _DISABLED or mode == "0" or not sys.platform.startswith("linux"):
+        return False
+    if signal.getsignal(signal.SIGCHLD) is signal.SIG_IGN:  # children reaped by the kernel: no exit status to read
         return False
     me = threading.get_ident()
     if any(t.ident != me and t.ident not in _WAITING for t in threading.enumerate()):
         return False
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    # "force": whatever the load (the tests of a forked solve's interruption)
-    return cores >= 2 and (mode == "force" or os.getloadavg()[0] <= cores - 0.5)  # the load counts this process too
+    cores = len(os.sched_getaffinity(0))
+    if cores < 2:
+        return False
+    if mode == "force":  # whatever the load (the tests of a forked solve's interruption)
+        return True
+    try:
+        return os.getloadavg()[0] <= cores - 0.5  # the load counts this process too
+    except OSError:  # no load average here (some sandboxes)
+        return False
 
 
 def child_setup() -> None:
@@ -119,20 +135,29 @@ def fork_map(fn: Callable[[int], T], n: int) -> list[T]:
     """
     if n < 2 or n > MAX_TASKS or not can_fork():
         return [fn(i) for i in range(n)]
-    tasks_r, tasks_w = os.pipe()
-    os.write(tasks_w, b"".join(i.to_bytes(2, "little") for i in range(n)))
-    os.close(tasks_w)  # both only read it: empty means done
-    child = fork_child(lambda: {i: fn(i) for i in _claims(tasks_r)})
-    if child is None:  # no process to spare
-        os.close(tasks_r)
-        return [fn(i) for i in range(n)]
+    tasks_r: int | None = None
+    child: Child | None = None
     try:
+        try:
+            tasks_r, tasks_w = os.pipe()
+        except OSError:  # out of file descriptors: serially
+            return [fn(i) for i in range(n)]
+        queue = b"".join(i.to_bytes(2, "little") for i in range(n))
+        try:
+            whole = os.write(tasks_w, queue) == len(queue)
+        finally:
+            os.close(tasks_w)  # both only read it: empty means done
+        child = fork_child(lambda: {i: fn(i) for i in _claims(tasks_r)}) if whole else None
+        if child is None:  # no process to spare
+            return [fn(i) for i in range(n)]
         t0 = time.monotonic()
         mine = {i: fn(i) for i in _claims(tasks_r)}
         theirs = child.result(max(CHILD_GRACE_S, 4.0 * (time.monotonic() - t0)))
     finally:
-        os.close(tasks_r)
-        child.close()
+        if tasks_r is not None:
+            os.close(tasks_r)
+        if child is not None:
+            child.close()
     for i in range(n):
         if i not in mine and i not in theirs:
             mine[i] = fn(i)
@@ -142,16 +167,24 @@ def fork_map(fn: Callable[[int], T], n: int) -> list[T]:
 def fork_child(produce: Callable[[], dict[Any, Any]]) -> Child | None:
     """A forked child that sends ``produce()`` (a dict, pickled) back through a pipe and ends; None if no fork.
 
-    The child resets its signals (:func:`child_setup`) and leaves with
-    ``os._exit``: no exit handlers, no flushing of the parent's buffers.
+    SIGINT and SIGTERM are blocked across the fork, so that no Python
+    handler runs in the child before it is set up: the child resets them
+    (:func:`child_setup`), unblocks them (a pending one then ends it), and
+    leaves with ``os._exit`` whatever happens (no exit handlers, no flushing
+    of the parent's buffers, no unwinding into the caller's code). The
+    parent-death signal is tied to the forking thread, which must reap the
+    child (:meth:`Child.close`) before it ends.
     """
-    read, write = os.pipe()
-    parent = os.getpid()
     try:
-        with warnings.catch_warnings():  # Python 3.12+ warns of any other thread; can_fork has judged the ones here
-            warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
-            pid = os.fork()
+        read, write = os.pipe()
     except OSError:
+        return None
+    parent = os.getpid()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        pid = os.fork()
+    except OSError:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         os.close(read)
         os.close(write)
         return None
@@ -159,17 +192,25 @@ def fork_child(produce: Callable[[], dict[Any, Any]]) -> Child | None:
         code = 1
         try:
             child_setup()
-            if os.getppid() != parent:  # the parent died before the death signal was armed
-                return
-            os.close(read)
-            data = pickle.dumps(produce(), protocol=pickle.HIGHEST_PROTOCOL)
-            with os.fdopen(write, "wb") as fh:
-                fh.write(data)
-            code = 0
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            if os.getppid() == parent:  # else the parent died before the death signal was armed
+                os.close(read)
+                data = pickle.dumps(produce(), protocol=pickle.HIGHEST_PROTOCOL)
+                with os.fdopen(write, "wb") as fh:
+                    fh.write(data)
+                code = 0
+        except BaseException:  # noqa: BLE001 - the child's failure is the parent's to handle: it does the work itself
+            pass
         finally:
             os._exit(code)
     os.close(write)
-    return Child(pid, read)
+    child = Child(pid, read)
+    try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending signal's handler may run from here on
+    except BaseException:
+        child.close()
+        raise
+    return child
 
 
 class Child:
@@ -185,10 +226,12 @@ class Child:
             return {}
         fd, self.fd = self.fd, None
         chunks, deadline = [], time.monotonic() + timeout_s
+        poller = select.poll()  # not select.select: a process with 1024 files open has descriptors beyond its reach
+        poller.register(fd, select.POLLIN | select.POLLHUP)
         with os.fdopen(fd, "rb", buffering=0) as fh:
             while True:  # to the child's end of file, or the deadline: a stuck child must not hang us
-                left = deadline - time.monotonic()
-                if left <= 0 or not select.select([fh], [], [], left)[0]:
+                left = max(0.0, deadline - time.monotonic())
+                if not poller.poll(left * 1000.0):  # what is ready is read even at the deadline
                     self.reap(kill=True)
                     return {}
                 chunk = fh.read(1 << 20)
@@ -212,8 +255,11 @@ class Child:
                 os.kill(self.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-        _, status = os.waitpid(self.pid, 0)
-        self.pid = None
+        pid, self.pid = self.pid, None
+        try:
+            _, status = os.waitpid(pid, 0)
+        except ChildProcessError:  # reaped by someone else (SIGCHLD ignored, a child watcher): no status
+            return None
         return os.waitstatus_to_exitcode(status)
 
     def close(self) -> None:

@@ -28,6 +28,14 @@ def solved_cpid_default():
     return prob, st.solve(prob, "cpid")
 
 
+@pytest.fixture(autouse=True)
+def _serial_starts(monkeypatch):
+    """Every test (and the commands it starts) solves its starts in one process unless it asks for the fork
+    (``forking``): a test that patches the solver with a counter must not lose the child's counts, and the
+    choice would otherwise depend on the machine's load (answers are the same either way: tests/test_fork.py)."""
+    monkeypatch.setenv("SEA_TUNE_FORK", "0")
+
+
 @pytest.fixture
 def forking(monkeypatch):
     """Fork whatever the machine's load (the choice is about speed only), and under pytest-xdist beside its

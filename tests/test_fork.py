@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 import time
 
@@ -13,7 +14,15 @@ import sea_tune as st
 from sea_tune import _fork
 from sea_tune.cli._signals import run_interruptibly
 
-posix = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+posix = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+
+
+def _claimed(marker) -> None:
+    """In the parent's first task: wait until the child has taken a task of its own (it wrote ``marker``)."""
+    t0 = time.monotonic()
+    while not marker.exists():
+        assert time.monotonic() - t0 < 10, "the child never took a task"
+        time.sleep(0.005)
 
 
 def _gone(pid: int) -> bool:
@@ -40,27 +49,31 @@ def test_both_processes_take_tasks_and_the_list_is_whole_and_in_order(forking):
 
 
 @posix
-def test_what_a_dead_child_did_not_deliver_is_done_here(forking):
-    parent = os.getpid()
+def test_what_a_dead_child_did_not_deliver_is_done_here(forking, tmp_path):
+    parent, marker = os.getpid(), tmp_path / "claimed"
 
     def task(i: int) -> int:
         if os.getpid() != parent:
-            os._exit(3)  # the child dies at its first task
-        time.sleep(0.02)
+            marker.touch()
+            os._exit(3)  # the child dies at its first task, which this process must then do itself
+        if i == 0:
+            _claimed(marker)
         return -i
 
     assert _fork.fork_map(task, 6) == [0, -1, -2, -3, -4, -5]
 
 
 @posix
-def test_a_stuck_child_is_killed_at_the_deadline(forking, monkeypatch):
-    parent = os.getpid()
+def test_a_stuck_child_is_killed_at_the_deadline(forking, monkeypatch, tmp_path):
+    parent, marker = os.getpid(), tmp_path / "claimed"
     monkeypatch.setattr(_fork, "CHILD_GRACE_S", 0.3)
 
     def task(i: int) -> int:
         if os.getpid() != parent:
+            marker.touch()
             threading.Event().wait(60)
-        time.sleep(0.02)
+        if i == 0:
+            _claimed(marker)
         return i
 
     t0 = time.monotonic()
@@ -69,21 +82,21 @@ def test_a_stuck_child_is_killed_at_the_deadline(forking, monkeypatch):
 
 
 @posix
-def test_an_error_here_propagates_and_the_child_is_reaped(forking):
-    parent = os.getpid()
-    seen: list[int] = []
+def test_an_error_here_propagates_and_the_child_is_reaped(forking, tmp_path):
+    parent, marker = os.getpid(), tmp_path / "claimed"
 
     def task(i: int) -> int:
         if os.getpid() == parent:
-            seen.append(i)
+            _claimed(marker)
             raise ValueError("boom")
+        marker.touch()
         threading.Event().wait(60)
         return i
 
     children_before = set(_children())
     with pytest.raises(ValueError, match="boom"):
         _fork.fork_map(task, 4)
-    assert seen and set(_children()) <= children_before
+    assert set(_children()) <= children_before
 
 
 def _children() -> list[int]:
@@ -118,13 +131,22 @@ def test_no_fork_beside_an_undeclared_thread_when_disabled_or_on_a_busy_machine(
     monkeypatch.setattr(_fork, "_DISABLED", True)
     assert not _fork.can_fork()
     monkeypatch.setattr(_fork, "_DISABLED", False)
-    monkeypatch.setattr(os, "getloadavg", lambda: (64.0, 64.0, 64.0))
+    busy = 10.0 * len(os.sched_getaffinity(0))
+    monkeypatch.setattr(os, "getloadavg", lambda: (busy, busy, busy))
     assert not _fork.can_fork()
+    monkeypatch.setattr(os, "getloadavg", lambda: (_ for _ in ()).throw(OSError("no load average")))
+    assert not _fork.can_fork()  # and no error
 
 
-def test_the_cli_worker_may_fork_because_the_main_thread_only_waits(forking):
-    # run_interruptibly declares the calling thread as waiting while its worker runs
-    assert run_interruptibly(_fork.can_fork)
+@posix
+def test_the_cli_worker_forks_because_the_main_thread_only_waits(forking):
+    # run_interruptibly declares the calling thread as waiting while its worker runs: the worker forks, from a
+    # thread that is not the main one, and both processes deliver
+    def task(i: int) -> int:
+        time.sleep(0.05)
+        return os.getpid()
+
+    assert len(set(run_interruptibly(_fork.fork_map, task, 8))) == 2
     assert _fork.can_fork()  # and takes the declaration back
 
 
@@ -141,6 +163,15 @@ def test_a_solve_on_two_cores_is_the_serial_solve(forking, monkeypatch):
         return pid
 
     monkeypatch.setattr(os, "fork", counted)
+    delivered: list[int] = []
+    real_result = _fork.Child.result
+
+    def counted_result(self, timeout_s):
+        got = real_result(self, timeout_s)
+        delivered.append(len(got))
+        return got
+
+    monkeypatch.setattr(_fork.Child, "result", counted_result)
     two = st.solve(prob, "cpid")
     monkeypatch.setenv("SEA_TUNE_FORK", "0")
     n = len(forks)
@@ -150,7 +181,8 @@ def test_a_solve_on_two_cores_is_the_serial_solve(forking, monkeypatch):
     assert two.gains == one.gains and two.objective == one.objective and two.checks == one.checks  # to the bit
     keys = ("iterations", "restored", "converged", "distinct_optima", "trajectories", "certified")
     assert {k: two.solver.get(k) for k in keys} == {k: one.solver.get(k) for k in keys}
-    assert forks  # the first solve's starts were shared with a child
+    assert [r["return_status"] for r in two.solver["rounds"]] == [r["return_status"] for r in one.solver["rounds"]]
+    assert forks and delivered and all(delivered)  # the first solve's starts were shared, and the children delivered
 
 
 @posix

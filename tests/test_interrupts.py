@@ -101,7 +101,8 @@ def _children_of(pid: int) -> list[int]:
     return out
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+@pytest.mark.skipif(not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
+                    reason="forks on Linux with two cores only")
 @pytest.mark.parametrize("sig", list(CODES), ids=lambda s: signal.Signals(s).name)
 def test_a_signal_to_a_solve_with_a_forked_child_ends_both(tmp_path, sig):
     """The starts shared with a forked child (sea_tune._fork): the signal goes to the command only, as a

@@ -49,6 +49,9 @@ def _child(conn: Connection, kind: str, text: str, options: dict[str, Any], sche
     """A job's process: run it, send ``("progress", f)`` messages, then ``("done", text)`` or ``("failed", message)``."""
     _die_with_parent()
     os.nice(JOB_NICENESS)
+    from .._fork import disable
+
+    disable()  # the pool's other jobs take the other cores: no forked starts on top of them
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's to handle: it re-queues this job
     from ..errors import SeaTuneError

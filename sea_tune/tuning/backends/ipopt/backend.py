@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,7 +99,7 @@ class _IpoptSession(Session):
         # the starts shared with a forked child on a second core where that is safe (sea_tune._fork): each
         # start's result is the same wherever it runs
         here = os.getpid()
-        done = self._restore(grids, nlp, base, fork_map(lambda i: self._first(grids, nlp, base, i, os.getpid() == here), len(self.starts)))
+        done = self._restore(grids, nlp, base, self._map(lambda i: self._first(grids, nlp, base, i, os.getpid() == here), len(self.starts)))
         sols = [d.sol for d in done]
         ph1 = [d.phase1 for d in done if d.phase1 is not None]
         if ph1:
@@ -123,6 +123,11 @@ class _IpoptSession(Session):
         rinfo["grid_objectives"] = [t.f for t in self.trajs]
         cands = tuple(values_from_log(self.r, t.x) for t in self.trajs)
         return BackendResult(Status.OPTIMAL, cands, raw, tuple(nlp.constant), "", rinfo)
+
+    def _map(self, fn: Callable[[int], _Started], n: int) -> list[_Started]:
+        """``[fn(0), ..., fn(n - 1)]``, shared with a forked child (:func:`~sea_tune._fork.fork_map`) unless IPOPT
+        prints its iterations (a child's output would interleave with this process's, or be lost at its exit)."""
+        return fork_map(fn, n) if self.settings.print_level == 0 else [fn(i) for i in range(n)]
 
     def _first(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int, here: bool) -> _Started:
         """Start ``i`` on the first grid; where IPOPT declares it infeasible, its phase 1 too (:meth:`_restore`), but
@@ -153,7 +158,7 @@ class _IpoptSession(Session):
             return done
         el = self._nlp(grids, elastic=True)
         out = list(done)
-        for i, d in zip(bad, fork_map(lambda j: self._phase1(nlp, el, base, bad[j], done[bad[j]].sol), len(bad))):
+        for i, d in zip(bad, self._map(lambda j: self._phase1(nlp, el, base, bad[j], done[bad[j]].sol), len(bad))):
             out[i] = d
         return out
 
