@@ -8,7 +8,7 @@ and 0.7 s), takes tasks from the same queue, and sends its results back
 through a pipe. Each task's result is the same wherever it runs, so the
 answer does not depend on the split.
 
-Fork is used only where it is safe (:func:`can_fork`): POSIX, no other
+Fork is used only where it is safe (:func:`can_fork`): Linux, no other
 thread that might hold a lock the child needs (a web service's or a
 notebook's threads), two cores in this process's affinity, and a core not
 already taken by the load. The CLI's main thread, which only waits for its

@@ -5,7 +5,7 @@ draw is pure Python holding the GIL, so a thread would not overlap them. A
 forked child shares the figures as they are (no pickling of matplotlib
 objects), draws one format and sends the bytes back through a pipe, while
 the parent draws the other: the same files, about 0.4 s sooner when a core
-is idle. Fork is used only where it is safe and pays: on POSIX, when no
+is idle. Fork is used only where it is safe and pays: on Linux, when no
 other thread runs (a fork copies one thread, and a lock another thread holds
 would stay held in the child: a web service or a notebook renders serially),
 and when a core is idle (:func:`can_fork`). Any failure of the
