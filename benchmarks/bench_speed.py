@@ -56,11 +56,8 @@ CASES: dict[str, list[str]] = {
 }
 #: the working tree's own command where it differs: issue 15's solve target is the nominal spec (df10cc1's
 #: default); the robust default (robustness 0.1 since issue 16) has its own budget, 2x that nominal solve
-AFTER: dict[str, list[str]] = {
-    "solve_cpid": [*CASES["solve_cpid"], "--robustness", "0"],
-    "solve_cpid_robust": CASES["solve_cpid"],
-}
-CASES["solve_cpid_robust"] = CASES["solve_cpid"]
+AFTER: dict[str, list[str]] = {"solve_cpid": [*CASES["solve_cpid"], "--robustness", "0"]}
+CASES["solve_cpid_robust"] = CASES["solve_cpid"]  # the default command on both trees
 #: the working tree on one core: its forked starts off (``SEA_TUNE_FORK=0``), the "serial" of the front's target
 CASES["front_cpid_ideal_20_one_core"] = CASES["front_cpid_ideal_20"]
 ENV_AFTER: dict[str, dict[str, str]] = {"front_cpid_ideal_20_one_core": {"SEA_TUNE_FORK": "0"}}

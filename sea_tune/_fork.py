@@ -33,7 +33,7 @@ from typing import Any, TypeVar
 
 T = TypeVar("T")
 
-__all__ = ["Child", "can_fork", "child_setup", "disable", "fork_child", "fork_map", "waiting"]
+__all__ = ["Child", "can_fork", "disable", "fork_child", "fork_map", "waiting"]
 
 if sys.version_info >= (3, 12):  # it warns of any other thread at every fork; can_fork has judged the ones here
     warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning,

@@ -9,6 +9,7 @@ import threading
 import time
 
 import pytest
+from procs import children_of, gone
 
 import sea_tune as st
 from sea_tune import _fork
@@ -25,14 +26,6 @@ def _claimed(marker) -> None:
         time.sleep(0.005)
 
 
-def _gone(pid: int) -> bool:
-    try:
-        os.waitpid(pid, os.WNOHANG)
-    except ChildProcessError:
-        return True
-    return False
-
-
 @posix
 def test_both_processes_take_tasks_and_the_list_is_whole_and_in_order(forking):
     parent = os.getpid()
@@ -45,7 +38,7 @@ def test_both_processes_take_tasks_and_the_list_is_whole_and_in_order(forking):
     assert [v for v, _ in out] == [i * i for i in range(8)]
     pids = {p for _, p in out}
     assert parent in pids and len(pids) == 2  # the child did some of them
-    assert _gone(next(p for p in pids if p != parent))
+    assert gone(next(p for p in pids if p != parent))
 
 
 @posix
@@ -93,25 +86,10 @@ def test_an_error_here_propagates_and_the_child_is_reaped(forking, tmp_path):
         threading.Event().wait(60)
         return i
 
-    children_before = set(_children())
+    children_before = set(children_of(os.getpid()))
     with pytest.raises(ValueError, match="boom"):
         _fork.fork_map(task, 4)
-    assert set(_children()) <= children_before
-
-
-def _children() -> list[int]:
-    """This process's child processes (Linux), so that a test can see none is left behind."""
-    me = str(os.getpid())
-    out = []
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as fh:
-                    if fh.read().rsplit(")", 1)[1].split()[1] == me:
-                        out.append(int(d))
-            except OSError:
-                pass
-    return out
+    assert set(children_of(os.getpid())) <= children_before
 
 
 def test_no_fork_beside_an_undeclared_thread_when_disabled_or_on_a_busy_machine(forking, monkeypatch):

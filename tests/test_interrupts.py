@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 from paths import listing
+from procs import children_of, running
 
 ROOT = Path(__file__).resolve().parents[1]
 SLOW = ROOT / "tests" / "slow_solver.py"
@@ -89,18 +90,6 @@ def test_signal_0_3_s_into_solve(tmp_path, sig, existing):
     assert listing(tmp_path) == sorted(["slow.toml"] + (["r.json"] if existing else []))
 
 
-def _children_of(pid: int) -> list[int]:
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                    out.append(int(d.name))
-            except (OSError, ValueError, IndexError):
-                pass
-    return out
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
                     reason="forks on Linux with two cores only")
 @pytest.mark.parametrize("sig", list(CODES), ids=lambda s: signal.Signals(s).name)
@@ -112,23 +101,16 @@ def test_a_signal_to_a_solve_with_a_forked_child_ends_both(tmp_path, sig):
     kids: list[int] = []
 
     def forked(pid: int) -> bool:
-        kids[:] = _children_of(pid)
+        kids[:] = children_of(pid)
         return bool(kids)
 
     r, took = interrupt(cmd, tmp_path, sig, after_s=0.0, when=forked, env=dict(os.environ, SEA_TUNE_FORK="force"))
     check_stopped(r, took, sig)
     deadline = time.monotonic() + 5
-    while any(_running(k) for k in kids):
+    while any(running(k) for k in kids):
         assert time.monotonic() < deadline, f"the forked child {kids} outlived the command"
         time.sleep(0.02)
 
-
-def _running(pid: int) -> bool:
-    """The process exists and is not a zombie (a dead child not yet reaped by its new parent)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return False
 
 
 def test_sigint_inside_ipopt(tmp_path):

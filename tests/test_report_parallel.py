@@ -7,6 +7,7 @@ import threading
 import time
 
 import pytest
+from procs import gone
 
 import sea_tune as st
 from sea_tune.report import document, parallel
@@ -17,21 +18,13 @@ pytest.importorskip("matplotlib")
 posix = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
 
 
-def _gone(pid: int) -> bool:
-    try:
-        os.waitpid(pid, os.WNOHANG)
-    except ChildProcessError:
-        return True  # reaped already: not our child any more
-    return False
-
-
 @posix
 def test_a_child_renders_and_is_reaped(forking):
     with Forked([("a", 1), ("b", 200)], lambda x: bytes([x]) * 3) as child:
         pid = child.pid
         assert pid is not None
         assert child.result() == {"a": b"\x01\x01\x01", "b": b"\xc8\xc8\xc8"}
-    assert _gone(pid)
+    assert gone(pid)
 
 
 @posix
@@ -42,7 +35,7 @@ def test_a_failing_child_gives_nothing_and_an_interrupted_parent_kills_it(forkin
         with Forked([("a", 1)], lambda x: threading.Event().wait(60) or b"") as child:
             pid = child.pid
             raise KeyboardInterrupt
-    assert _gone(pid)
+    assert gone(pid)
 
 
 def test_no_fork_with_another_thread_or_on_a_busy_machine(monkeypatch):
@@ -84,4 +77,4 @@ def test_a_child_stuck_past_the_deadline_is_killed_and_gives_nothing(forking, mo
     with Forked([("a", 1)], lambda x: threading.Event().wait(60) or b"") as child:
         pid = child.pid
         assert child.result() == {}
-    assert time.monotonic() - t0 < 5.0 and _gone(pid)
+    assert time.monotonic() - t0 < 5.0 and gone(pid)

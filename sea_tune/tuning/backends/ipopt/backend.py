@@ -98,8 +98,8 @@ class _IpoptSession(Session):
                     nlp.add_points(base, n, e)
         # the starts shared with a forked child on a second core where that is safe (sea_tune._fork): each
         # start's result is the same wherever it runs
-        here = os.getpid()
-        done = self._restore(grids, nlp, base, self._map(lambda i: self._first(grids, nlp, base, i, os.getpid() == here), len(self.starts)))
+        home = os.getpid()
+        done = self._restore(grids, nlp, base, self._map(lambda i: self._first(grids, nlp, base, i, home), len(self.starts)))
         sols = [d.sol for d in done]
         ph1 = [d.phase1 for d in done if d.phase1 is not None]
         if ph1:
@@ -129,11 +129,12 @@ class _IpoptSession(Session):
         prints its iterations (a child's output would interleave with this process's, or be lost at its exit)."""
         return fork_map(fn, n) if self.settings.print_level == 0 else [fn(i) for i in range(n)]
 
-    def _first(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int, here: bool) -> _Started:
+    def _first(self, grids: Mapping[str, np.ndarray], nlp: TunerNLP, base: GridState, i: int, home: int) -> _Started:
         """Start ``i`` on the first grid; where IPOPT declares it infeasible, its phase 1 too (:meth:`_restore`), but
-        only in this process (``here``): a forked child leaves it to the parent, whose cache keeps the elastic NLP."""
+        only in the session's own process (pid ``home``): a forked child leaves it to the parent, whose cache keeps
+        the elastic NLP."""
         sol = nlp.solve(self.starts[i], None, base)
-        if sol.status != Status.INFEASIBLE or not here:
+        if sol.status != Status.INFEASIBLE or os.getpid() != home:
             return _Started(sol)
         return self._phase1(nlp, self._nlp(grids, elastic=True), base, i, sol)
 
